@@ -1,5 +1,6 @@
 #pragma once
 // The validated content of a case file (TOML, SI units); see docs/case_file.md for the keys.
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -43,7 +44,25 @@ struct ParticleSourceConfig {
 
 /// Output cadences.
 struct OutputConfig {
-  double progress_interval_s = 0;  ///< simulated seconds between progress lines
+  double progress_interval_s = 0;     ///< simulated seconds between progress lines
+  double diagnostics_interval_s = 0;  ///< simulated seconds between diagnostics.csv rows
+};
+
+/// Static planes, or planes moved when the measured load is out of balance.
+enum class DecompositionMode { kStatic, kDynamic };
+/// What a particle costs when planes are placed: the measured time per particle of its rank
+/// (the paper), or a cost per particle and per contact fitted online to the measured times.
+enum class LoadCost { kTime, kContacts };
+
+/// How the domain is split over the ranks and kept in balance.
+struct DecompositionConfig {
+  DecompositionMode mode = DecompositionMode::kDynamic;
+  int slab_axis = 2;                       ///< slabs along this axis (0 x, 1 y, 2 z) without grid
+  std::optional<std::array<int, 3>> grid;  ///< ranks along x, y, z; the product is the rank count
+  double threshold_percent = 10;           ///< rebalance when a load differs from the mean by more
+  int check_interval_steps = 100;          ///< steps between load measurements
+  LoadCost cost = LoadCost::kTime;
+  bool reproducible = false;  ///< bit-identical trajectories on any number of ranks
 };
 
 struct CaseConfig {
@@ -65,6 +84,7 @@ struct CaseConfig {
   ParticleSourceConfig particles;
   std::vector<WallConfig> walls;
   OutputConfig output;
+  DecompositionConfig decomposition;
 };
 
 }  // namespace grainflow

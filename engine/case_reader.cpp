@@ -212,6 +212,30 @@ struct PointList {
   }
 };
 
+/// Exactly 3 integers >= lo, one per axis, e.g. ranks along x, y, z. A wrong element is
+/// reported against the whole key with its axis ("got 0 along y"): the axis says more than an
+/// index would.
+struct AxisCounts {
+  std::int64_t lo = 1;
+  const char* what = "";  ///< what is counted along each axis, e.g. "ranks"
+
+  std::string expected() const {
+    return "3 integers >= " + std::to_string(lo) + " (" + what + " along x, y, z)";
+  }
+  std::array<std::int64_t, 3> read(const Field& f) const {
+    require_array(f, expected(), 3, 3);
+    std::array<std::int64_t, 3> counts{};
+    for (std::size_t a = 0; a < 3; ++a) {
+      const toml::value& v = f.value.as_array().at(a);
+      const std::string along = std::string(" along ") + kAxisNames[a];
+      if (!v.is_integer()) f.expected(expected(), type_name(v) + along);
+      counts[a] = v.as_integer();
+      if (counts[a] < lo) f.expected(expected(), std::to_string(counts[a]) + along);
+    }
+    return counts;
+  }
+};
+
 /// An array of distinct strings, each one of `choices`.
 struct ChoiceList {
   std::vector<std::string> choices;
@@ -267,6 +291,14 @@ class TableReader {
   TableReader table(const std::string& key, std::vector<std::string> allowed) const {
     const toml::value* v = find(key);
     if (!v) missing(key, "table [" + path(key) + "]");
+    return TableReader(field(*v, key), std::move(allowed));
+  }
+
+  /// A sub-table that may be absent.
+  std::optional<TableReader> optional_table(const std::string& key,
+                                            std::vector<std::string> allowed) const {
+    const toml::value* v = find(key);
+    if (!v) return std::nullopt;
     return TableReader(field(*v, key), std::move(allowed));
   }
 
@@ -469,6 +501,63 @@ std::vector<WallConfig> read_walls(const TableReader& top) {
   return walls;
 }
 
+/// The width of a contact-grid cell for particles up to `diameter_max_m`: 2.001 times the
+/// largest radius, as engine/simulation.cpp builds the grid (a little more than the largest
+/// diameter, so that rounding never makes a cell narrower than a contact can reach).
+/// A box of the decomposition is never narrower than one cell: its ghosts are the particles
+/// within one cell of its faces, and they must all come from its direct neighbours.
+double contact_cell_m(double diameter_max_m) {
+  return 2.001 * (0.5 * diameter_max_m);
+}
+
+/// The [decomposition] table. Checks that depend on the rank count are left to the run
+/// (rank_grid): the same case may run on any number of ranks.
+DecompositionConfig read_decomposition(const TableReader& t, const CaseConfig& c) {
+  DecompositionConfig d;  // absent keys keep these defaults
+  if (const auto mode = t.get_optional("mode", Text{{"static", "dynamic"}}))
+    d.mode = *mode == "static" ? DecompositionMode::kStatic : DecompositionMode::kDynamic;
+  const auto axis = t.get_optional("axis", Text{{"x", "y", "z"}});
+  if (axis) d.slab_axis = *axis == "x" ? 0 : *axis == "y" ? 1 : 2;
+  if (const auto grid = t.get_optional("grid", AxisCounts{1, "ranks"})) {
+    // Both would be two answers to one question; refusing beats silently ignoring one.
+    if (axis)
+      t.field("axis").fail(
+          "give either decomposition.axis (slabs) or decomposition.grid (ranks along every "
+          "axis), not both");
+    const Field f = t.field("grid");
+    const double cell_m = contact_cell_m(c.particles.diameter_max_m);
+    for (std::size_t a = 0; a < 3; ++a) {
+      const double extent_m = c.domain_max[a] - c.domain_min[a];
+      // The contact grid has at least one cell per axis, however narrow the domain.
+      const double fit = std::max(1.0, std::floor(extent_m / cell_m));
+      if (static_cast<double>((*grid)[a]) > fit)
+        f.fail("expected at most " + num(fit) + " boxes along " + kAxisNames[a] + ", got " +
+               std::to_string((*grid)[a]) + ": the domain is " + approx(extent_m) +
+               " m wide along " + kAxisNames[a] + ", so only " + num(fit) +
+               " boxes of at least one contact cell (1.0005 * particles.diameter_max = " +
+               approx(cell_m) + " m) fit");
+    }
+    // MPI counts ranks in an int; this also makes the narrowing below exact.
+    constexpr int kMaxRanks = std::numeric_limits<int>::max();
+    const double product = static_cast<double>((*grid)[0]) * static_cast<double>((*grid)[1]) *
+                           static_cast<double>((*grid)[2]);
+    if (product > kMaxRanks)
+      f.expected("at most " + std::to_string(kMaxRanks) + " ranks in all (x * y * z)",
+                 num(product));
+    d.grid = std::array<int, 3>{static_cast<int>((*grid)[0]), static_cast<int>((*grid)[1]),
+                                static_cast<int>((*grid)[2])};
+  }
+  d.threshold_percent = t.get_optional("threshold_percent", Number{{0, 100, true, false}, "%"})
+                            .value_or(d.threshold_percent);
+  d.check_interval_steps = static_cast<int>(
+      t.get_optional("check_interval_steps", Integer{1, std::numeric_limits<int>::max()})
+          .value_or(d.check_interval_steps));
+  if (const auto cost = t.get_optional("cost", Text{{"time", "contacts"}}))
+    d.cost = *cost == "time" ? LoadCost::kTime : LoadCost::kContacts;
+  d.reproducible = t.get_optional("reproducible", Boolean{}).value_or(d.reproducible);
+  return d;
+}
+
 /// Refuses a time step above the Rayleigh bound of the smallest particle, unless allowed.
 void check_time_step(const TableReader& time, const CaseConfig& c) {
   const double rayleigh_s = rayleigh_time_s(c.particles.diameter_min_m / 2, c.particle_material);
@@ -571,9 +660,9 @@ std::optional<std::string> polygon_defect(const std::vector<Vec3>& v) {
 CaseConfig read_case_file(const std::filesystem::path& path) {
   const std::string file = path.string();
   const toml::value root = parse_file(path, file);
-  const TableReader top(
-      Field{root, "", file, false},
-      {"case", "time", "domain", "physics", "materials", "particles", "output", "walls"});
+  const TableReader top(Field{root, "", file, false},
+                        {"case", "time", "domain", "physics", "materials", "particles", "output",
+                         "decomposition", "walls"});
   CaseConfig c;
   c.source_path = file;
   c.name = top.table("case", {"name"}).get("name", Text{});
@@ -598,8 +687,15 @@ CaseConfig read_case_file(const std::filesystem::path& path) {
       top.table("particles", {"count", "diameter_min", "diameter_max", "region_min", "region_max",
                               "lattice_spacing", "jitter", "initial_velocity", "seed", "layers"}),
       c);
-  c.output.progress_interval_s =
-      top.table("output", {"progress_interval"}).get("progress_interval", Number{kPositive, "s"});
+  const TableReader output = top.table("output", {"progress_interval", "diagnostics_interval"});
+  c.output.progress_interval_s = output.get("progress_interval", Number{kPositive, "s"});
+  c.output.diagnostics_interval_s =
+      output.get_optional("diagnostics_interval", Number{kPositive, "s"})
+          .value_or(c.output.progress_interval_s);
+  if (const auto decomposition =
+          top.optional_table("decomposition", {"mode", "axis", "grid", "threshold_percent",
+                                               "check_interval_steps", "cost", "reproducible"}))
+    c.decomposition = read_decomposition(*decomposition, c);
   c.walls = read_walls(top);
   check_time_step(time, c);
   return c;

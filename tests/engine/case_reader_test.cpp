@@ -7,6 +7,7 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -23,7 +24,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// A valid case using every key; the materials differ so that a mix-up shows.
+// A valid case using every key (but decomposition.axis, which excludes grid); the materials
+// differ so that a mix-up shows, and every decomposition key differs from its default.
 const std::string kGoodCase = R"([case]
 name = "unit"
 
@@ -67,6 +69,15 @@ layers = 6
 
 [output]
 progress_interval = 0.05
+diagnostics_interval = 0.01
+
+[decomposition]
+mode = "static"
+grid = [2, 3, 1]
+threshold_percent = 25.5
+check_interval_steps = 50
+cost = "contacts"
+reproducible = true
 
 [[walls]]
 name = "floor"
@@ -163,6 +174,15 @@ TEST_F(CaseReaderTest, GoodCaseParsesToTheRightValues) {
   EXPECT_EQ(c.particles.seed, 7u);
   EXPECT_EQ(c.particles.layers, 6);
   EXPECT_DOUBLE_EQ(c.output.progress_interval_s, 0.05);
+  EXPECT_DOUBLE_EQ(c.output.diagnostics_interval_s, 0.01);
+
+  EXPECT_EQ(c.decomposition.mode, DecompositionMode::kStatic);
+  ASSERT_TRUE(c.decomposition.grid.has_value());
+  EXPECT_EQ(*c.decomposition.grid, (std::array<int, 3>{2, 3, 1}));
+  EXPECT_DOUBLE_EQ(c.decomposition.threshold_percent, 25.5);
+  EXPECT_EQ(c.decomposition.check_interval_steps, 50);
+  EXPECT_EQ(c.decomposition.cost, LoadCost::kContacts);
+  EXPECT_TRUE(c.decomposition.reproducible);
 
   ASSERT_EQ(c.walls.size(), 1u + 5u);  // the floor, and the bin's five closed faces
   EXPECT_EQ(c.walls[0].name, "floor");
@@ -193,6 +213,93 @@ TEST_F(CaseReaderTest, OptionalKeysTakeTheirDefaults) {
   EXPECT_EQ(c.particles.initial_velocity, Vec3::Zero());
   ASSERT_EQ(c.walls.size(), 1u + 6u);
   EXPECT_FALSE(c.walls[0].remove_at_s.has_value());
+}
+
+/// kGoodCase without its [decomposition] table, with `table` in its place.
+std::string with_decomposition(const std::string& table) {
+  const std::size_t begin = kGoodCase.find("[decomposition]");
+  const std::size_t end = kGoodCase.find("[[walls]]");
+  return kGoodCase.substr(0, begin) + table + kGoodCase.substr(end);
+}
+
+TEST_F(CaseReaderTest, DecompositionDefaultsWhenTheTableIsAbsent) {
+  std::string text = with_decomposition("");
+  text = replaced(text, "diagnostics_interval = 0.01\n", "");
+  const CaseConfig c = read_case_file(write(text));
+  // The defaults docs/case_file.md promises.
+  EXPECT_EQ(c.decomposition.mode, DecompositionMode::kDynamic);
+  EXPECT_EQ(c.decomposition.slab_axis, 2);
+  EXPECT_FALSE(c.decomposition.grid.has_value());
+  EXPECT_DOUBLE_EQ(c.decomposition.threshold_percent, 10);
+  EXPECT_EQ(c.decomposition.check_interval_steps, 100);
+  EXPECT_EQ(c.decomposition.cost, LoadCost::kTime);
+  EXPECT_FALSE(c.decomposition.reproducible);
+  EXPECT_DOUBLE_EQ(c.output.diagnostics_interval_s, 0.05);  // = progress_interval
+}
+
+TEST_F(CaseReaderTest, EmptyDecompositionTableTakesTheDefaults) {
+  const CaseConfig c = read_case_file(write(with_decomposition("[decomposition]\n\n")));
+  EXPECT_EQ(c.decomposition.mode, DecompositionMode::kDynamic);
+  EXPECT_EQ(c.decomposition.slab_axis, 2);
+  EXPECT_FALSE(c.decomposition.grid.has_value());
+  EXPECT_EQ(c.decomposition.cost, LoadCost::kTime);
+  EXPECT_FALSE(c.decomposition.reproducible);
+}
+
+TEST_F(CaseReaderTest, SlabAxisIsRead) {
+  const struct {
+    const char* name;
+    int axis;
+  } axes[] = {{"x", 0}, {"y", 1}, {"z", 2}};
+  for (const auto& a : axes) {
+    SCOPED_TRACE(a.name);
+    const CaseConfig c = read_case_file(
+        write(with_decomposition(std::string("[decomposition]\nmode = \"dynamic\"\naxis = \"") +
+                                 a.name + "\"\ncost = \"time\"\nreproducible = false\n\n")));
+    EXPECT_EQ(c.decomposition.slab_axis, a.axis);
+    EXPECT_FALSE(c.decomposition.grid.has_value());
+    EXPECT_EQ(c.decomposition.mode, DecompositionMode::kDynamic);
+    EXPECT_EQ(c.decomposition.cost, LoadCost::kTime);
+  }
+}
+
+// The domain is 0.1 x 0.1 x 0.301 m and a box at least one contact cell wide, 1.0005 * 2.35 mm
+// = 2.351175 mm: 0.1 / 2.351175e-3 = 42.5 and 0.301 / 2.351175e-3 = 128.02, so 42 and 128 boxes
+// fit. 128 along z is within 0.02 cells of the bound: a cell of 1.001 diameters would refuse it.
+TEST_F(CaseReaderTest, GridOfAsManyBoxesAsCellsFitIsAccepted) {
+  const CaseConfig c =
+      read_case_file(write(replaced(kGoodCase, "grid = [2, 3, 1]", "grid = [42, 1, 128]")));
+  EXPECT_EQ(*c.decomposition.grid, (std::array<int, 3>{42, 1, 128}));
+}
+
+TEST_F(CaseReaderTest, GridOfOneBoxMoreThanFitsIsRefusedAlongEachAxis) {
+  const struct {
+    const char* grid;
+    const char* says;
+  } cases[] = {
+      {"[43, 1, 1]", "expected at most 42 boxes along x, got 43: the domain is 0.1 m"},
+      {"[1, 43, 1]", "expected at most 42 boxes along y, got 43: the domain is 0.1 m"},
+      {"[1, 1, 129]", "expected at most 128 boxes along z, got 129: the domain is 0.301 m"}};
+  for (const auto& bad : cases) {
+    SCOPED_TRACE(bad.grid);
+    const std::string text =
+        replaced(kGoodCase, "grid = [2, 3, 1]", std::string("grid = ") + bad.grid);
+    const fs::path path = write(text);
+    const std::string message = error_of(path);
+    EXPECT_EQ(message.rfind(path.string() + ":" + std::to_string(line_of(text, "grid =")) +
+                                ": decomposition.grid: " + bad.says,
+                            0),
+              0u)
+        << message;
+    EXPECT_NE(message.find("1.0005 * particles.diameter_max = 0.002351 m"), std::string::npos)
+        << message;
+  }
+}
+
+TEST_F(CaseReaderTest, DecompositionMustBeATable) {
+  const std::string text = "decomposition = 4\n" + with_decomposition("");
+  const fs::path path = write(text);
+  EXPECT_EQ(error_of(path), path.string() + ":1: decomposition: expected a table, got an integer");
 }
 
 TEST_F(CaseReaderTest, NoWallsIsAValidCase) {
@@ -427,6 +534,43 @@ const BadInput kBadInputs[] = {
     // Output.
     {"zero_progress_interval", "progress_interval = 0.05", "progress_interval = 0",
      "output.progress_interval", "progress_interval", "> 0 (s)"},
+    {"negative_diagnostics_interval", "diagnostics_interval = 0.01", "diagnostics_interval = -0.01",
+     "output.diagnostics_interval", "diagnostics_interval", "expected a number > 0 (s), got -0.01"},
+    // Decomposition.
+    {"unknown_decomposition_key", "reproducible = true", "reproducible = true\nplanes = 3",
+     "decomposition.planes", "planes",
+     "unknown key (allowed in decomposition: mode, axis, grid, threshold_percent, "
+     "check_interval_steps, cost, reproducible)"},
+    {"bad_mode", "mode = \"static\"", "mode = \"adaptive\"", "decomposition.mode", "adaptive",
+     "expected one of \"static\", \"dynamic\", got \"adaptive\""},
+    {"bad_axis", "grid = [2, 3, 1]", "axis = \"w\"", "decomposition.axis", "axis",
+     "expected one of \"x\", \"y\", \"z\", got \"w\""},
+    {"axis_and_grid", "grid = [2, 3, 1]", "axis = \"z\"\ngrid = [2, 3, 1]", "decomposition.axis",
+     "axis", "give either decomposition.axis (slabs) or decomposition.grid"},
+    {"grid_zero", "grid = [2, 3, 1]", "grid = [2, 0, 1]", "decomposition.grid", "grid",
+     "expected 3 integers >= 1 (ranks along x, y, z), got 0 along y"},
+    {"grid_negative", "grid = [2, 3, 1]", "grid = [2, 3, -1]", "decomposition.grid", "grid",
+     "got -1 along z"},
+    {"grid_float", "grid = [2, 3, 1]", "grid = [2.0, 3, 1]", "decomposition.grid", "grid",
+     "expected 3 integers >= 1 (ranks along x, y, z), got a float along x"},
+    {"grid_short", "grid = [2, 3, 1]", "grid = [2, 3]", "decomposition.grid", "grid",
+     "expected 3 integers >= 1 (ranks along x, y, z), got an array of 2"},
+    {"grid_not_an_array", "grid = [2, 3, 1]", "grid = 6", "decomposition.grid", "grid",
+     "got an integer"},
+    {"threshold_zero", "threshold_percent = 25.5", "threshold_percent = 0",
+     "decomposition.threshold_percent", "threshold_percent",
+     "expected a number in (0, 100] (%), got 0"},
+    {"threshold_above_100", "threshold_percent = 25.5", "threshold_percent = 150",
+     "decomposition.threshold_percent", "threshold_percent", "in (0, 100] (%), got 150"},
+    {"check_interval_zero", "check_interval_steps = 50", "check_interval_steps = 0",
+     "decomposition.check_interval_steps", "check_interval_steps",
+     "expected an integer in [1, 2147483647], got 0"},
+    {"check_interval_float", "check_interval_steps = 50", "check_interval_steps = 50.0",
+     "decomposition.check_interval_steps", "check_interval_steps", "got a float"},
+    {"bad_cost", "cost = \"contacts\"", "cost = \"particles\"", "decomposition.cost", "cost",
+     "expected one of \"time\", \"contacts\", got \"particles\""},
+    {"reproducible_not_bool", "reproducible = true", "reproducible = \"yes\"",
+     "decomposition.reproducible", "reproducible", "expected true or false, got a string"},
     // Walls.
     {"unknown_wall_type", "type = \"polygon\"", "type = \"sphere\"", "walls[0].type", "\"sphere\"",
      "expected one of \"polygon\", \"box\", got \"sphere\""},
