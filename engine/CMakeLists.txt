@@ -7,7 +7,11 @@ add_library(grainflow_engine
   contact_forces.cpp
   contact_history.cpp
   contact_model.cpp
+  decomposition.cpp
+  diagnostics.cpp
+  exchange.cpp
   integrator.cpp
+  load_balance.cpp
   material.cpp
   particle_generator.cpp
   particle_store.cpp

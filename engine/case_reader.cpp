@@ -15,6 +15,7 @@
 #include <sstream>
 #include <utility>
 
+#include "engine/cell_grid.hpp"
 #include "engine/errors.hpp"
 #include "engine/material.hpp"
 
@@ -501,15 +502,6 @@ std::vector<WallConfig> read_walls(const TableReader& top) {
   return walls;
 }
 
-/// The width of a contact-grid cell for particles up to `diameter_max_m`: 2.001 times the
-/// largest radius, as engine/simulation.cpp builds the grid (a little more than the largest
-/// diameter, so that rounding never makes a cell narrower than a contact can reach).
-/// A box of the decomposition is never narrower than one cell: its ghosts are the particles
-/// within one cell of its faces, and they must all come from its direct neighbours.
-double contact_cell_m(double diameter_max_m) {
-  return 2.001 * (0.5 * diameter_max_m);
-}
-
 /// The [decomposition] table. Checks that depend on the rank count are left to the run
 /// (rank_grid): the same case may run on any number of ranks.
 DecompositionConfig read_decomposition(const TableReader& t, const CaseConfig& c) {
@@ -525,7 +517,9 @@ DecompositionConfig read_decomposition(const TableReader& t, const CaseConfig& c
           "give either decomposition.axis (slabs) or decomposition.grid (ranks along every "
           "axis), not both");
     const Field f = t.field("grid");
-    const double cell_m = contact_cell_m(c.particles.diameter_max_m);
+    // A box is never narrower than one contact cell: its ghosts are the particles within one
+    // cell of its faces, and they must all come from its direct neighbours.
+    const double cell_m = contact_cell_size_m(0.5 * c.particles.diameter_max_m);
     for (std::size_t a = 0; a < 3; ++a) {
       const double extent_m = c.domain_max[a] - c.domain_min[a];
       // The contact grid has at least one cell per axis, however narrow the domain.

@@ -10,6 +10,12 @@
 
 namespace grainflow {
 
+/// Contact-grid cell for a largest radius: slightly more than the largest diameter, so that
+/// rounding never makes a cell too small for a contact.
+inline double contact_cell_size_m(double max_radius_m) {
+  return 2.001 * max_radius_m;
+}
+
 /// Cells at least `min_cell_size` wide (the largest diameter plus any Verlet skin), so that
 /// every contact is between particles of the same or adjacent cells. Binning costs O(points),
 /// not O(cells): a hopper's box has far more cells than particles.

@@ -64,12 +64,14 @@ int collect_wall_touches(const ParticleStore& p, std::size_t i, const CellGrid& 
 }  // namespace
 
 ContactForces::ContactForces(HertzMindlin particle_law, HertzMindlin wall_law, Vec3 gravity,
-                             const std::vector<PolygonWall>& walls, const WallIndex& wall_index)
+                             const std::vector<PolygonWall>& walls, const WallIndex& wall_index,
+                             bool reproducible)
     : particle_law_(particle_law),
       wall_law_(wall_law),
       gravity_(gravity),
       walls_(walls),
-      wall_index_(wall_index) {}
+      wall_index_(wall_index),
+      reproducible_(reproducible) {}
 
 ContactCounts ContactForces::compute(ParticleStore& p, const CellGrid& grid, double t_s,
                                      double dt_s) {
@@ -97,6 +99,7 @@ std::int64_t ContactForces::add_pair_forces(ParticleStore& p, const CellGrid& gr
     if ((p.x[a] - p.x[b]).squaredNorm() < r_sum * r_sum && (a < n_local || b < n_local))
       touching_.push_back({a, b});
   });
+  if (reproducible_) sort_touching_by_ids(p);
   // Phase 2: the contact law on touching pairs. A pair across a subdomain boundary is counted
   // where its owner (the smaller id) is local.
   std::int64_t owned_pairs = 0;
@@ -142,6 +145,17 @@ std::int64_t ContactForces::add_pair_forces(ParticleStore& p, const CellGrid& gr
     }
   }
   return owned_pairs;
+}
+
+void ContactForces::sort_touching_by_ids(const ParticleStore& p) {
+  // Pairs in lexicographic order of (smaller id, larger id): then every particle meets its
+  // partners in increasing id order, its partners below it first, then those above.
+  const auto key = [&](const std::pair<std::uint32_t, std::uint32_t>& pair) {
+    const std::uint64_t u = p.id[pair.first], w = p.id[pair.second];
+    return std::pair{std::min(u, w), std::max(u, w)};
+  };
+  std::sort(touching_.begin(), touching_.end(),
+            [&](const auto& l, const auto& r) { return key(l) < key(r); });
 }
 
 std::int64_t ContactForces::add_wall_forces(ParticleStore& p, const CellGrid& grid, double t_s,

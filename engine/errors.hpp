@@ -18,6 +18,13 @@ class RunError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// Thrown on the ranks that did not fail when another rank's RunError stops a parallel run at
+/// the same step; the failing rank reports why.
+class PeerFailure : public RunError {
+ public:
+  using RunError::RunError;
+};
+
 inline constexpr int kExitSuccess = 0;
 inline constexpr int kExitRunFailure = 1;
 inline constexpr int kExitBadInput = 2;

@@ -7,6 +7,7 @@
 
 #include "engine/case_config.hpp"
 #include "engine/contact_forces.hpp"
+#include "engine/decomposition.hpp"
 #include "engine/particle_store.hpp"
 #include "engine/walls.hpp"
 
@@ -20,7 +21,11 @@ struct SimulationView {
   const std::vector<PolygonWall>& walls;
   const CaseConfig& config;
   ContactCounts contacts;
-  double compute_time_s;  ///< thread CPU time of the last step's force evaluation
+  double compute_time_s;  ///< thread CPU time of the last step's predict, forces and correct
+  double comm_time_s;     ///< wall time of the last step's migration and halo exchange
+  const Decomposition& decomposition;  ///< the planes and this rank's box
+  std::int64_t rebalances;             ///< plane moves so far (the same on every rank)
+  double imbalance;  ///< max / mean compute time over ranks in the last load window (1: even)
   MPI_Comm comm;
 };
 

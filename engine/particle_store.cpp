@@ -1,11 +1,29 @@
 #include "engine/particle_store.hpp"
 
+#include <algorithm>
 #include <numbers>
 #include <stdexcept>
+#include <utility>
 
 namespace grainflow {
 
 namespace {
+// Kept runs [begin, end) of the locals after the first dropped one, in order.
+using Runs = std::vector<std::pair<std::size_t, std::size_t>>;
+
+// Slides the kept runs down to `first` (the first dropped index), preserving order; untouched
+// below it. Runs are long when few particles leave, so this is a handful of block copies.
+template <class T>
+void compact(std::vector<T>& field, std::size_t first, const Runs& runs) {
+  std::size_t dst = first;
+  for (const auto& [begin, end] : runs) {
+    std::copy(field.begin() + static_cast<std::ptrdiff_t>(begin),
+              field.begin() + static_cast<std::ptrdiff_t>(end),
+              field.begin() + static_cast<std::ptrdiff_t>(dst));
+    dst += end - begin;
+  }
+}
+
 template <class T>
 void permute(std::vector<T>& field, std::span<const std::size_t> order) {
   std::vector<T> sorted(field.size());
@@ -46,6 +64,50 @@ void ParticleStore::add_local(const ParticleSpec& spec) {
 
 void ParticleStore::clear_ghosts() {
   resize(n_local_);
+}
+
+void ParticleStore::remove_locals(std::span<const std::uint8_t> keep) {
+  if (keep.size() != n_local_ || n_ghost() != 0)
+    throw std::logic_error("ParticleStore::remove_locals needs one flag per local and no ghosts");
+  const std::size_t n = keep.size();
+  const std::size_t first =
+      static_cast<std::size_t>(std::find(keep.begin(), keep.end(), 0) - keep.begin());
+  if (first == n) return;
+  Runs runs;
+  for (std::size_t i = first; i < n;) {
+    while (i < n && !keep[i]) ++i;
+    const std::size_t begin = i;
+    while (i < n && keep[i]) ++i;
+    if (i > begin) runs.emplace_back(begin, i);
+  }
+  // Field by field: each pass streams through one array.
+  compact(id, first, runs);
+  compact(radius, first, runs);
+  compact(mass, first, runs);
+  compact(inertia, first, runs);
+  compact(layer, first, runs);
+  for (auto* f : {&x, &v, &a, &x3, &x4, &x5, &w, &dw, &w3, &w4, &w5, &force, &torque})
+    compact(*f, first, runs);
+  compact(contacts, first, runs);
+  history.remove(keep);
+  std::size_t k = first;
+  for (const auto& [begin, end] : runs) k += end - begin;
+  n_local_ = k;
+  resize(k);
+}
+
+std::size_t ParticleStore::append_locals(std::size_t n) {
+  if (n_ghost() != 0) throw std::logic_error("ParticleStore::append_locals with ghosts present");
+  const std::size_t first = size();
+  resize(first + n);
+  n_local_ = first + n;
+  return first;
+}
+
+std::size_t ParticleStore::append_ghosts(std::size_t n) {
+  const std::size_t first = size();
+  resize(first + n);
+  return first;
 }
 
 void ParticleStore::permute_locals(std::span<const std::size_t> order) {

@@ -59,6 +59,12 @@ class ParticleStore {
   void add_local(const ParticleSpec& spec);
   /// Drops all ghosts, keeping the locals.
   void clear_ghosts();
+  /// Keeps the locals with keep[i] != 0, in their order, and drops the rest (no ghosts).
+  void remove_locals(std::span<const std::uint8_t> keep);
+  /// Appends n zeroed locals (only while there are no ghosts); returns the first new index.
+  std::size_t append_locals(std::size_t n);
+  /// Appends n zeroed ghosts after the locals and any ghosts; returns the first new index.
+  std::size_t append_ghosts(std::size_t n);
   /// Reorders the locals so that new index k holds old index order[k] (order is a permutation).
   void permute_locals(std::span<const std::size_t> order);
 

@@ -40,10 +40,10 @@ void ProgressLog::print(const SimulationView& v) {
   std::array<char, 256> line{};
   std::snprintf(line.data(), line.size(),
                 "step %9lld  t %.4f s  particles %lld  contacts %lld (+%lld wall)  KE %.3e J  "
-                "%.3e particle-steps/s",
+                "imbalance %.2f  rebalances %lld  %.3e particle-steps/s",
                 static_cast<long long>(v.step), v.time_s, static_cast<long long>(total[0]),
                 static_cast<long long>(total[1]), static_cast<long long>(total[2]), kinetic_total,
-                rate);
+                v.imbalance, static_cast<long long>(v.rebalances), rate);
   out_ << line.data() << std::endl;
 }
 

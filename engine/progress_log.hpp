@@ -8,8 +8,9 @@
 
 namespace grainflow {
 
-/// Prints step, time, kinetic energy, contacts and throughput every `interval_s` simulated
-/// seconds. Every rank must call it (it reduces over ranks); only rank 0 prints.
+/// Prints step, time, kinetic energy, contacts, load imbalance, rebalances and throughput every
+/// `interval_s` simulated seconds. Every rank must call it (it reduces over ranks); only rank 0
+/// prints.
 class ProgressLog : public Observer {
  public:
   ProgressLog(std::ostream& out, double interval_s);

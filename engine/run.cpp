@@ -6,6 +6,7 @@
 #include <memory>
 #include <vector>
 
+#include "engine/diagnostics.hpp"
 #include "engine/errors.hpp"
 #include "engine/particle_generator.hpp"
 #include "engine/progress_log.hpp"
@@ -25,14 +26,6 @@ std::string json_string(const std::string& text) {
   return out + "\"";
 }
 
-void require_single_rank(const CaseConfig& config, MPI_Comm comm) {
-  int size = 1;
-  MPI_Comm_size(comm, &size);
-  if (size != 1)
-    throw InputError(config.source_path + ": this build simulates on one MPI rank; run it with " +
-                     "-np 1 (domain decomposition over " + std::to_string(size) +
-                     " ranks is not available yet)");
-}
 // A particle that starts inside a wall would be shot out by a huge overlap force.
 void require_clear_of_walls(const CaseConfig& config, const std::vector<ParticleSpec>& particles,
                             const std::vector<PolygonWall>& walls) {
@@ -44,31 +37,59 @@ void require_clear_of_walls(const CaseConfig& config, const std::vector<Particle
                          "\"; keep particles.region_min/region_max a radius clear of the walls");
 }
 
-// The simulation of a case from its generated particles, checked against its walls.
+// The simulation of a case from its generated particles, checked against its walls. Every
+// rank generates them all (the generator is deterministic) and starts with every size-th one;
+// the simulation then sends each to the owner of its box.
 std::unique_ptr<Simulation> make_simulation(const CaseConfig& config, MPI_Comm comm) {
-  require_single_rank(config, comm);
-  const std::vector<ParticleSpec> particles = generate_particles(config);
-  auto sim = std::make_unique<Simulation>(config, particles, comm);
-  require_clear_of_walls(config, particles, sim->walls());
-  return sim;
+  const std::vector<ParticleSpec> all = generate_particles(config);
+  require_clear_of_walls(config, all, make_walls(config.walls));
+  int rank = 0, size = 1;
+  MPI_Comm_rank(comm, &rank);
+  MPI_Comm_size(comm, &size);
+  std::vector<ParticleSpec> share;
+  for (std::size_t i = static_cast<std::size_t>(rank); i < all.size();
+       i += static_cast<std::size_t>(size))
+    share.push_back(all[i]);
+  return std::make_unique<Simulation>(config, share, comm);
 }
 }  // namespace
 
-void check_case(const CaseConfig& config, MPI_Comm comm) {
-  make_simulation(config, comm);
+int default_check_ranks(const CaseConfig& config, MPI_Comm comm) {
+  if (config.decomposition.grid) {
+    const std::array<int, 3>& g = *config.decomposition.grid;
+    return g[0] * g[1] * g[2];
+  }
+  int size = 1;
+  MPI_Comm_size(comm, &size);
+  return size;
 }
 
-RunSummary run_case(const CaseConfig& config, MPI_Comm comm, std::span<Observer* const> observers,
+void check_case(const CaseConfig& config, MPI_Comm comm, int ranks) {
+  // The particles, walls and grid are checked by building the simulation on the ranks at hand;
+  // the decomposition is checked for the rank count the case will run on.
+  CaseConfig here = config;
+  here.decomposition.grid.reset();
+  const std::unique_ptr<Simulation> sim = make_simulation(here, comm);
+  if (ranks < 1)
+    throw InputError("--ranks " + std::to_string(ranks) + ": expected at least 1 rank");
+  rank_grid(config, ranks, sim->cell_size_m());
+}
+
+RunSummary run_case(const CaseConfig& config, MPI_Comm comm,
+                    const std::filesystem::path& output_dir, std::span<Observer* const> observers,
                     std::ostream& log) {
   const std::unique_ptr<Simulation> simulation = make_simulation(config, comm);
   Simulation& sim = *simulation;
   ProgressLog progress(log, config.output.progress_interval_s);
+  DiagnosticsCsv diagnostics(output_dir / "diagnostics.csv", config.output.diagnostics_interval_s);
   sim.add_observer(progress);
+  sim.add_observer(diagnostics);
   for (Observer* o : observers) sim.add_observer(*o);
 
   RunSummary s;
   s.case_name = config.name;
   MPI_Comm_size(comm, &s.ranks);
+  s.grid = sim.decomposition().grid();
   s.particles_initial = sim.particle_count();
   const auto start = std::chrono::steady_clock::now();
   sim.run_until(config.end_time_s);
@@ -79,6 +100,8 @@ RunSummary run_case(const CaseConfig& config, MPI_Comm comm, std::span<Observer*
   s.particle_steps_per_second =
       s.wall_time_s > 0 ? static_cast<double>(s.particles_initial * s.steps) / s.wall_time_s : 0;
   s.kinetic_energy_final_j = sim.kinetic_energy_j();
+  s.imbalance_final = sim.measure_imbalance();
+  s.rebalances = sim.rebalances();
   return s;
 }
 
@@ -89,13 +112,16 @@ void write_summary_json(const RunSummary& s, const std::filesystem::path& file) 
   out << "{\n"
       << "  \"case\": " << json_string(s.case_name) << ",\n"
       << "  \"ranks\": " << s.ranks << ",\n"
+      << "  \"rank_grid\": [" << s.grid[0] << ", " << s.grid[1] << ", " << s.grid[2] << "],\n"
       << "  \"particles_initial\": " << s.particles_initial << ",\n"
       << "  \"particles_final\": " << s.particles_final << ",\n"
       << "  \"steps\": " << s.steps << ",\n"
       << "  \"simulated_time_s\": " << s.simulated_time_s << ",\n"
       << "  \"wall_time_s\": " << s.wall_time_s << ",\n"
       << "  \"particle_steps_per_second\": " << s.particle_steps_per_second << ",\n"
-      << "  \"kinetic_energy_final_J\": " << s.kinetic_energy_final_j << "\n"
+      << "  \"kinetic_energy_final_J\": " << s.kinetic_energy_final_j << ",\n"
+      << "  \"imbalance_final\": " << s.imbalance_final << ",\n"
+      << "  \"rebalances\": " << s.rebalances << "\n"
       << "}\n";
 }
 

@@ -1,5 +1,6 @@
 #pragma once
 // A whole run of a case: set-up, the time loop, and the closing summary.
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <ostream>
@@ -17,6 +18,7 @@ namespace grainflow {
 struct RunSummary {
   std::string case_name;
   int ranks = 0;
+  std::array<int, 3> grid{1, 1, 1};  ///< ranks along x, y, z
   std::int64_t particles_initial = 0;
   std::int64_t particles_final = 0;
   std::int64_t steps = 0;
@@ -24,14 +26,21 @@ struct RunSummary {
   double wall_time_s = 0;
   double particle_steps_per_second = 0;
   double kinetic_energy_final_j = 0;
+  double imbalance_final = 1;  ///< max / mean compute time over ranks, last load window
+  std::int64_t rebalances = 0;
 };
 
-/// Checks that a case can run: builds the initial particles and the walls (throws InputError).
-void check_case(const CaseConfig& config, MPI_Comm comm);
+/// Checks that a case can run on `ranks` ranks: builds the initial particles, the walls and the
+/// grid, and lays out the decomposition (throws InputError).
+void check_case(const CaseConfig& config, MPI_Comm comm, int ranks);
+/// The rank count `grainflow check` assumes: the case's decomposition.grid, or the ranks at hand.
+int default_check_ranks(const CaseConfig& config, MPI_Comm comm);
 
-/// Runs the case to its end time with the given extra observers; rank 0 logs to `log`.
-/// Throws InputError for a case that cannot start and RunError for a run that fails.
-RunSummary run_case(const CaseConfig& config, MPI_Comm comm, std::span<Observer* const> observers,
+/// Runs the case to its end time with the given extra observers; rank 0 logs to `log` and
+/// writes output_dir/diagnostics.csv. Throws InputError for a case that cannot start and
+/// RunError for a run that fails.
+RunSummary run_case(const CaseConfig& config, MPI_Comm comm,
+                    const std::filesystem::path& output_dir, std::span<Observer* const> observers,
                     std::ostream& log);
 
 /// Writes the summary as JSON (rank 0 only should call it).

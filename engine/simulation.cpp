@@ -1,6 +1,7 @@
 #include "engine/simulation.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <ctime>
 #include <numeric>
@@ -34,15 +35,30 @@ double global_max_radius(const CaseConfig& c, const std::vector<ParticleSpec>& p
   return r;
 }
 
-CellGrid make_grid(const CaseConfig& c, double max_radius_m) {
-  // Slightly more than the largest diameter, so rounding never makes a cell too small.
-  const double cell_m = 2.001 * max_radius_m;
+CellGrid make_grid(const CaseConfig& c, double cell_m) {
   try {
     return CellGrid(c.domain_min, c.domain_max, cell_m);
   } catch (const std::length_error&) {
     throw InputError(c.source_path + ": domain: too large for the contact grid (more than 4e9 " +
                      "cells of " + std::to_string(cell_m) + " m); shrink domain.min/domain.max");
   }
+}
+
+int rank_of(MPI_Comm comm) {
+  int rank = 0;
+  MPI_Comm_rank(comm, &rank);
+  return rank;
+}
+int size_of(MPI_Comm comm) {
+  int size = 1;
+  MPI_Comm_size(comm, &size);
+  return size;
+}
+
+// Wall time, for communication: waiting for a message burns no CPU in the model of the paper,
+// but Open MPI polls, so thread CPU time would count waiting as work.
+double wall_time_s() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 }  // namespace
 
@@ -58,28 +74,80 @@ Simulation::Simulation(const CaseConfig& config, const std::vector<ParticleSpec>
       comm_(comm),
       dt_s_(config.time_step_s),
       max_radius_m_(global_max_radius(config, particles, comm)),
+      cell_size_m_(contact_cell_size_m(max_radius_m_)),
+      decomposition_(config.domain_min, config.domain_max,
+                     rank_grid(config, size_of(comm), cell_size_m_), cell_size_m_, rank_of(comm)),
       walls_(make_walls(config.walls)),
-      grid_(make_grid(config, max_radius_m_)),
+      grid_(make_grid(config, cell_size_m_)),
       wall_index_(grid_, walls_, max_radius_m_),
       forces_(HertzMindlin(combine(config.particle_material, config.particle_material)),
               HertzMindlin(combine(config.particle_material, config.wall_material)), config.gravity,
-              walls_, wall_index_),
+              walls_, wall_index_, config.decomposition.reproducible),
       integrator_(make_integrator(config.integrator, config.particle_material.restitution < 1 ||
-                                                         config.wall_material.restitution < 1)) {
+                                                         config.wall_material.restitution < 1)),
+      exchange_(comm),
+      balancer_(config.decomposition, comm) {
   for (const ParticleSpec& p : particles) store_.add_local(p);
+  place_initial_planes();
+  exchange_.migrate(store_, decomposition_);
+}
+
+void Simulation::place_initial_planes() {
+  // Equal particle counts per box, as the paper's master process splits the domain.
+  const std::vector<double> unit(store_.n_local(), 1.0);
+  std::vector<double> coord(store_.n_local());
+  for (int a = 0; a < 3; ++a) {
+    if (decomposition_.grid()[a] < 2) continue;
+    for (std::size_t i = 0; i < coord.size(); ++i) coord[i] = store_.x[i][a];
+    decomposition_.set_planes(
+        a, balanced_planes(coord, unit, config_.domain_min[a], config_.domain_max[a],
+                           decomposition_.grid()[a], cell_size_m_, comm_));
+  }
+}
+
+void Simulation::collectively(const std::function<void()>& work) const {
+  // A RunError on one rank must stop every rank at the same step: a rank that went on alone
+  // would wait forever in the next exchange.
+  std::string failure;
+  try {
+    work();
+  } catch (const RunError& e) {
+    failure = e.what();
+  }
+  int failed = failure.empty() ? 0 : 1, any = 0;
+  MPI_Allreduce(&failed, &any, 1, MPI_INT, MPI_MAX, comm_);
+  if (failed) throw RunError(failure);
+  if (any) throw PeerFailure(step_context() + "another rank failed");
+}
+
+void Simulation::exchange_particles() {
+  const double start = wall_time_s();
+  store_.clear_ghosts();
+  exchange_.migrate(store_, decomposition_);
+  if (balancer_.due(step_) && balancer_.rebalance_if_needed(store_, decomposition_))
+    exchange_.migrate(store_, decomposition_);
+  if (step_ % kResortInterval == 0) resort();
+  exchange_.halo(store_, decomposition_, cell_size_m_);
+  last_comm_time_s_ = wall_time_s() - start;
 }
 
 void Simulation::evaluate_forces(double spring_dt_s) {
-  const double start = thread_cpu_time_s();
   grid_.bin(store_.x);
   last_contacts_ = forces_.compute(store_, grid_, time_s_, spring_dt_s);
-  last_compute_time_s_ = thread_cpu_time_s() - start;
 }
 
 void Simulation::notify_start() {
+  store_.clear_ghosts();
+  exchange_.halo(store_, decomposition_, cell_size_m_);
   // Forces of the initial state, without advancing the springs: a start in contact (or a
   // restart) must not add a spring increment that the uninterrupted run never made.
-  evaluate_forces(0.0);
+  collectively([&] {
+    try {
+      evaluate_forces(0.0);
+    } catch (const RunError& e) {
+      throw RunError("at the start: " + std::string(e.what()));
+    }
+  });
   integrator_->initialise(store_);
   store_.history.drop_unmarked(store_.n_local());
   for (Observer* o : observers_) o->on_start(view());
@@ -88,18 +156,29 @@ void Simulation::notify_start() {
 
 void Simulation::step() {
   if (!started_) notify_start();
+  double compute_s = thread_cpu_time_s();
   integrator_->predict(store_, dt_s_);
   ++step_;
   time_s_ = static_cast<double>(step_) * dt_s_;  // not a running sum, which drifts
-  check_state();
-  try {
-    evaluate_forces(dt_s_);
-  } catch (const RunError& e) {
-    throw RunError(step_context() + e.what());
-  }
+  compute_s = thread_cpu_time_s() - compute_s;
+  collectively([&] { check_state(); });
+  exchange_particles();
+  const double forces_start = thread_cpu_time_s();
+  double forces_end = forces_start;
+  collectively([&] {
+    try {
+      evaluate_forces(dt_s_);
+      forces_end = thread_cpu_time_s();  // before the reduction, whose polling is not work
+    } catch (const RunError& e) {
+      throw RunError(step_context() + e.what());
+    }
+  });
+  const double correct_start = thread_cpu_time_s();
   integrator_->correct(store_, dt_s_);
   store_.history.drop_unmarked(store_.n_local());
-  if (step_ % kResortInterval == 0) resort();
+  last_compute_time_s_ =
+      compute_s + (forces_end - forces_start) + (thread_cpu_time_s() - correct_start);
+  balancer_.record(last_compute_time_s_, store_);
   for (Observer* o : observers_) o->on_step(view());
 }
 
@@ -134,19 +213,30 @@ void Simulation::check_state() const {
 }
 
 void Simulation::resort() {
-  // Cell order (z, then y, then x) keeps neighbours close in memory; grid_ was binned at this
-  // step's predicted positions, close enough to the corrected ones.
-  std::vector<std::size_t> order(store_.n_local());
+  // Cell order (z, then y, then x) keeps neighbours close in memory. Called between
+  // migration and halo, when the store holds no ghosts.
+  const std::size_t n = store_.n_local();
+  std::vector<std::size_t> cell(n), order(n);
+  for (std::size_t i = 0; i < n; ++i) cell[i] = grid_.cell_index(store_.x[i]);
   std::iota(order.begin(), order.end(), std::size_t{0});
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-    return grid_.cell_of(a) < grid_.cell_of(b);
-  });
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return cell[a] < cell[b]; });
   store_.permute_locals(order);
 }
 
 SimulationView Simulation::view() const {
-  return SimulationView{
-      step_, time_s_, store_, walls_, config_, last_contacts_, last_compute_time_s_, comm_};
+  return SimulationView{step_,
+                        time_s_,
+                        store_,
+                        walls_,
+                        config_,
+                        last_contacts_,
+                        last_compute_time_s_,
+                        last_comm_time_s_,
+                        decomposition_,
+                        balancer_.rebalances(),
+                        balancer_.imbalance(),
+                        comm_};
 }
 
 double Simulation::kinetic_energy_j() const {

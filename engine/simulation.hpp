@@ -1,6 +1,7 @@
 #pragma once
-// The time loop: predict, contact detection, forces, correct, observe.
+// The time loop: predict, migrate, rebalance, halo, contacts and forces, correct, observe.
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -10,7 +11,10 @@
 #include "engine/case_config.hpp"
 #include "engine/cell_grid.hpp"
 #include "engine/contact_forces.hpp"
+#include "engine/decomposition.hpp"
+#include "engine/exchange.hpp"
 #include "engine/integrator.hpp"
+#include "engine/load_balance.hpp"
 #include "engine/observer.hpp"
 #include "engine/particle_store.hpp"
 #include "engine/wall_index.hpp"
@@ -18,9 +22,13 @@
 
 namespace grainflow {
 
-/// One rank's simulation of a case. Owns the particles, walls, grid and integrator.
+/// One rank's part of a simulation of a case: its box, its particles, the walls, the contact
+/// grid and the integrator. Every rank constructs one and calls the same methods.
 class Simulation {
  public:
+  /// `particles` are this rank's share of the initial particles (any share: every particle on
+  /// exactly one rank); the planes are placed for equal counts and particles sent to their
+  /// owners. Collective. Throws InputError when the case's decomposition does not fit.
   Simulation(const CaseConfig& config, const std::vector<ParticleSpec>& particles, MPI_Comm comm);
   // The force kernels hold references to the walls and the wall index inside.
   Simulation(const Simulation&) = delete;
@@ -30,8 +38,9 @@ class Simulation {
 
   /// Advances until the simulated time reaches end_time_s (to within half a step).
   void run_until(double end_time_s);
-  /// Advances one step. Throws RunError naming the step and the particle when a particle
-  /// leaves the domain or its state stops being finite.
+  /// Advances one step. Collective. Throws RunError naming the step and the particle when a
+  /// particle leaves the domain or its state stops being finite; the other ranks then throw
+  /// PeerFailure at the same step.
   void step();
 
   SimulationView view() const;
@@ -39,41 +48,55 @@ class Simulation {
   double time_s() const { return time_s_; }
   const ParticleStore& particles() const { return store_; }
   const std::vector<PolygonWall>& walls() const { return walls_; }
+  const Decomposition& decomposition() const { return decomposition_; }
+  /// Width of a contact-grid cell, the halo's reach and the thinnest box, m.
+  double cell_size_m() const { return cell_size_m_; }
   /// Sum over ranks of the kinetic energy of all particles, J.
   double kinetic_energy_j() const;
   /// Sum over ranks of the particle count.
   std::int64_t particle_count() const;
+  std::int64_t rebalances() const { return balancer_.rebalances(); }
+  /// Collective: max / mean compute time over ranks in the latest load window.
+  double measure_imbalance() { return balancer_.measure_imbalance(); }
 
   /// Steps between re-sorts of the locals in cell order (memory locality).
   static constexpr int kResortInterval = 100;
 
  private:
+  void place_initial_planes();
+  void exchange_particles();
   void evaluate_forces(double spring_dt_s);
+  void collectively(const std::function<void()>& work) const;
   std::string step_context() const;
   void check_state() const;
   void resort();
   void notify_start();
-  void notify_step();
 
   CaseConfig config_;
   MPI_Comm comm_;
   double dt_s_;
   double max_radius_m_;  // over all ranks: sets the cell size, the same everywhere
+  double cell_size_m_;
+  Decomposition decomposition_;
   ParticleStore store_;
   std::vector<PolygonWall> walls_;
   CellGrid grid_;
   WallIndex wall_index_;
   ContactForces forces_;
   std::unique_ptr<Integrator> integrator_;
+  Exchange exchange_;
+  LoadBalancer balancer_;
   std::vector<Observer*> observers_;
   std::int64_t step_ = 0;
   double time_s_ = 0;
   ContactCounts last_contacts_;
   double last_compute_time_s_ = 0;
+  double last_comm_time_s_ = 0;
   bool started_ = false;
 };
 
 /// Largest radius of a list of particle specs (sets the cell size).
 double max_radius(const std::vector<ParticleSpec>& particles);
+
 
 }  // namespace grainflow

@@ -25,8 +25,12 @@ template <class F>
 int guarded(MPI_Comm comm, F&& body) {
   int code = grainflow::kExitSuccess;
   std::string message;
+  bool peer = false;  // failed only because another rank did, which reports why
   try {
     body();
+  } catch (const grainflow::PeerFailure&) {
+    code = grainflow::kExitRunFailure;
+    peer = true;
   } catch (const grainflow::InputError& e) {
     message = std::string("grainflow: error: ") + e.what();
     code = grainflow::kExitBadInput;
@@ -37,7 +41,7 @@ int guarded(MPI_Comm comm, F&& body) {
   int size = 1;
   MPI_Comm_size(comm, &size);
   int worst = code;
-  const int mine = code != grainflow::kExitSuccess ? rank_of(comm) : size;
+  const int mine = code != grainflow::kExitSuccess && !peer ? rank_of(comm) : size;
   int first_failing = size;
   MPI_Allreduce(&code, &worst, 1, MPI_INT, MPI_MAX, comm);
   MPI_Allreduce(&mine, &first_failing, 1, MPI_INT, MPI_MIN, comm);
@@ -45,11 +49,14 @@ int guarded(MPI_Comm comm, F&& body) {
   return worst;
 }
 
-int check(const std::string& case_path, MPI_Comm comm) {
+int check(const std::string& case_path, int ranks, MPI_Comm comm) {
   return guarded(comm, [&] {
     const grainflow::CaseConfig config = grainflow::read_case_file(case_path);
-    grainflow::check_case(config, comm);
-    if (rank_of(comm) == 0) std::cout << case_path << ": ok" << std::endl;
+    if (ranks == 0) ranks = grainflow::default_check_ranks(config, comm);
+    grainflow::check_case(config, comm, ranks);
+    if (rank_of(comm) == 0)
+      std::cout << case_path << ": ok for " << ranks << (ranks == 1 ? " rank" : " ranks")
+                << std::endl;
   });
 }
 
@@ -65,11 +72,14 @@ int run(const std::string& case_path, const std::filesystem::path& output_dir, M
       std::cout << "grainflow " << GRAINFLOW_VERSION << ": case '" << config.name << "' from "
                 << case_path << ", output in " << output_dir.string() << std::endl;
     }
-    const grainflow::RunSummary summary = grainflow::run_case(config, comm, {}, std::cout);
+    const grainflow::RunSummary summary =
+        grainflow::run_case(config, comm, output_dir, {}, std::cout);
     if (rank_of(comm) == 0) {
       grainflow::write_summary_json(summary, output_dir / "summary.json");
       std::cout << "done: " << summary.steps << " steps, " << summary.simulated_time_s
-                << " s simulated in " << summary.wall_time_s << " s wall, "
+                << " s simulated in " << summary.wall_time_s << " s wall on " << summary.ranks
+                << (summary.ranks == 1 ? " rank" : " ranks") << ", imbalance "
+                << summary.imbalance_final << ", " << summary.rebalances << " rebalances, "
                 << summary.particle_steps_per_second << " particle-steps/s" << std::endl;
     }
   });
@@ -91,6 +101,12 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   CLI::App* check_cmd = app.add_subcommand("check", "validate a case without running it");
   check_cmd->add_option("CASE", case_path, "case file (TOML)")->required();
+  int check_ranks = 0;
+  check_cmd
+      ->add_option("--ranks,-n", check_ranks,
+                   "rank count to check the decomposition for (default: the case's "
+                   "decomposition.grid, else the ranks running the check)")
+      ->check(CLI::PositiveNumber);
 
   int code = grainflow::kExitSuccess;
   try {
@@ -103,7 +119,7 @@ int main(int argc, char** argv) {
     return code;
   }
   if (*run_cmd) code = run(case_path, output_dir, MPI_COMM_WORLD);
-  if (*check_cmd) code = check(case_path, MPI_COMM_WORLD);
+  if (*check_cmd) code = check(case_path, check_ranks, MPI_COMM_WORLD);
   MPI_Finalize();
   return code;
 }

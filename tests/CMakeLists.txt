@@ -17,6 +17,20 @@ function(grainflow_unit_test name)
   set_tests_properties(${name} PROPERTIES LABELS ${ARG_LABEL} ENVIRONMENT "${GRAINFLOW_TEST_ENV}")
 endfunction()
 
+# grainflow_mpi_test(NAME SOURCES... RANKS n...): one GoogleTest executable, run under mpirun
+# once per rank count (label mpi); each run is a test NAME_npN.
+function(grainflow_mpi_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;RANKS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE grainflow_engine grainflow_test_main)
+  foreach(n IN LISTS ARG_RANKS)
+    add_test(NAME ${name}_np${n}
+             COMMAND ${GRAINFLOW_MPIEXEC} -n ${n} $<TARGET_FILE:${name}>)
+    set_tests_properties(${name}_np${n} PROPERTIES LABELS mpi ENVIRONMENT "${GRAINFLOW_TEST_ENV}"
+                                                   PROCESSORS ${n} TIMEOUT 600)
+  endforeach()
+endfunction()
+
 # GoogleTest main with MPI initialised (engine code reduces over a communicator).
 add_library(grainflow_test_main STATIC support/mpi_gtest_main.cpp)
 target_link_libraries(grainflow_test_main PUBLIC grainflow_engine GTest::gtest)

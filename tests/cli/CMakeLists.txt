@@ -56,3 +56,29 @@ add_test(NAME mpi_bad_case_refused_once_on_every_rank
           -DCASE=${PROJECT_SOURCE_DIR}/tests/data/bad_cases/missing_key.toml -P ${run_driver})
 set_tests_properties(mpi_bad_case_refused_once_on_every_rank PROPERTIES
   LABELS mpi TIMEOUT 120 PROCESSORS 3 ENVIRONMENT "${GRAINFLOW_TEST_ENV}")
+
+# The program on several ranks: a settling bed with dynamic planes, a failure on one rank, and
+# decompositions that do not fit.
+set(mpi_cases ${PROJECT_SOURCE_DIR}/tests/data/mpi_cases)
+foreach(n 2 3)
+  add_test(NAME mpi_run_on_${n}_ranks
+    COMMAND ${CMAKE_COMMAND} -DGRAINFLOW=$<TARGET_FILE:grainflow> -DMODE=mpi_run -DRANKS=${n}
+            "-DMPIEXEC=${MPIEXEC_EXECUTABLE};--oversubscribe"
+            -DCASE=${mpi_cases}/settling_bed.toml -DOUT=${CMAKE_CURRENT_BINARY_DIR}/mpi_run_${n}
+            -P ${run_driver})
+  set_tests_properties(mpi_run_on_${n}_ranks PROPERTIES
+    LABELS mpi TIMEOUT 300 PROCESSORS ${n} ENVIRONMENT "${GRAINFLOW_TEST_ENV}")
+endforeach()
+add_test(NAME mpi_run_failure_stops_every_rank
+  COMMAND ${CMAKE_COMMAND} -DGRAINFLOW=$<TARGET_FILE:grainflow> -DMODE=mpi_failure
+          "-DMPIEXEC=${MPIEXEC_EXECUTABLE};--oversubscribe;-np;3"
+          -DCASE=${run_cases}/escape.toml -DOUT=${CMAKE_CURRENT_BINARY_DIR}/mpi_escape
+          -P ${run_driver})
+add_test(NAME mpi_decomposition_that_does_not_fit_is_refused
+  COMMAND ${CMAKE_COMMAND} -DGRAINFLOW=$<TARGET_FILE:grainflow> -DMODE=decomposition
+          "-DMPIEXEC=${MPIEXEC_EXECUTABLE};--oversubscribe"
+          -DCASE=${mpi_cases}/settling_bed.toml -DOUT=${CMAKE_CURRENT_BINARY_DIR}/mpi_grid
+          -P ${run_driver})
+set_tests_properties(mpi_run_failure_stops_every_rank
+                     mpi_decomposition_that_does_not_fit_is_refused PROPERTIES
+  LABELS mpi TIMEOUT 300 PROCESSORS 3 ENVIRONMENT "${GRAINFLOW_TEST_ENV}")

@@ -4,6 +4,13 @@
 #   -DMODE=failure  -DCASE=f.toml -DOUT=dir               exit 1, the message names step and particle
 #   -DMODE=usage                                          --help/--version exit 0, misuse exits 2
 #   -DMODE=mpi_bad  -DCASE=bad.toml -DMPIEXEC=cmd;args    check under mpirun: exit 2, one message
+#   -DMODE=mpi_run  -DCASE=f.toml -DOUT=dir -DMPIEXEC=... -DRANKS=n   run on n ranks: exit 0,
+#                   particles conserved, rank_grid and rebalances in summary.json, a per-rank
+#                   diagnostics.csv
+#   -DMODE=mpi_failure -DCASE=f.toml -DOUT=dir -DMPIEXEC=...  a run failing on one rank stops
+#                   every rank with exit 1 and one message naming step and particle
+#   -DMODE=decomposition -DCASE=f.toml -DOUT=dir -DMPIEXEC=...  check --ranks, and a grid that
+#                   does not match the ranks of mpirun, are refused with exit 2 and one message
 cmake_minimum_required(VERSION 3.25)
 
 include(${CMAKE_CURRENT_LIST_DIR}/cli_common.cmake)
@@ -72,6 +79,74 @@ elseif(MODE STREQUAL "mpi_bad")
   list(LENGTH messages n)
   if(NOT n EQUAL 1)
     message(FATAL_ERROR "expected the error once, printed ${n} times:\n${err}")
+  endif()
+elseif(MODE STREQUAL "mpi_run")
+  file(REMOVE_RECURSE "${OUT}")
+  execute_process(COMMAND ${MPIEXEC} -np ${RANKS} "${GRAINFLOW}" run "${CASE}" --output "${OUT}"
+    RESULT_VARIABLE r_code OUTPUT_VARIABLE r_out ERROR_VARIABLE r_err TIMEOUT 300)
+  require_code(r 0 "mpirun -np ${RANKS} grainflow run ${CASE}")
+  require_contains("${r_out}" "imbalance" "the progress output")
+  file(READ "${OUT}/summary.json" json)
+  foreach(key ranks particles_initial particles_final imbalance_final rebalances)
+    string(JSON ${key} GET "${json}" ${key})
+  endforeach()
+  string(JSON grid_z GET "${json}" rank_grid 2)
+  if(NOT ranks EQUAL RANKS OR NOT grid_z EQUAL RANKS)
+    message(FATAL_ERROR "expected ${RANKS} ranks in slabs along z:\n${json}")
+  endif()
+  if(NOT particles_final EQUAL particles_initial OR particles_initial LESS 1)
+    message(FATAL_ERROR "particles not conserved: ${particles_initial} -> ${particles_final}")
+  endif()
+  if(imbalance_final LESS 1)
+    message(FATAL_ERROR "imbalance_final ${imbalance_final} < 1: it is max / mean")
+  endif()
+  file(STRINGS "${OUT}/diagnostics.csv" rows)
+  list(LENGTH rows n_rows)
+  list(GET rows 0 header)
+  math(EXPR last "${RANKS} - 1")
+  require_contains("${header}" "imbalance,rebalances,plane_z_1" "the diagnostics header")
+  require_contains("${header}" "particles_${last},contacts_${last},compute_s_${last},comm_s_${last}"
+                   "the diagnostics header")
+  if(n_rows LESS 3)
+    message(FATAL_ERROR "diagnostics.csv has ${n_rows} lines")
+  endif()
+  message(STATUS "${RANKS} ranks: ${particles_final} particles, imbalance ${imbalance_final}, "
+                 "${rebalances} rebalances, ${n_rows} diagnostics lines")
+elseif(MODE STREQUAL "mpi_failure")
+  execute_process(COMMAND ${MPIEXEC} "${GRAINFLOW}" run "${CASE}" --output "${OUT}"
+    RESULT_VARIABLE r_code OUTPUT_VARIABLE r_out ERROR_VARIABLE r_err TIMEOUT 300)
+  require_code(r 1 "mpirun grainflow run ${CASE}")
+  string(REGEX MATCHALL "grainflow: run failed:" messages "${r_err}")
+  list(LENGTH messages n)
+  if(NOT n EQUAL 1)
+    message(FATAL_ERROR "expected the failure once, printed ${n} times:\n${r_err}")
+  endif()
+  require_contains("${r_err}" "left the domain" "stderr")
+  if(r_err MATCHES "another rank failed")
+    message(FATAL_ERROR "a rank that did not fail printed:\n${r_err}")
+  endif()
+elseif(MODE STREQUAL "decomposition")
+  run_grainflow(ok check "${CASE}" --ranks 4)
+  require_code(ok 0 "grainflow check --ranks 4")
+  require_contains("${ok_out}" "ok for 4 ranks" "stdout")
+  run_grainflow(many check "${CASE}" --ranks 200)
+  require_code(many 2 "grainflow check --ranks 200")
+  require_contains("${many_err}" "decomposition.axis" "stderr")
+  # A grid of 4 ranks, run on 3.
+  file(READ "${CASE}" text)
+  file(MAKE_DIRECTORY "${OUT}")
+  file(WRITE "${OUT}/grid.toml" "${text}\n[decomposition]\ngrid = [2, 1, 2]\n")
+  run_grainflow(grid check "${OUT}/grid.toml")
+  require_code(grid 0 "grainflow check of a 2 x 1 x 2 grid")
+  execute_process(COMMAND ${MPIEXEC} -np 3 "${GRAINFLOW}" run "${OUT}/grid.toml" --output "${OUT}"
+    RESULT_VARIABLE code OUTPUT_VARIABLE out ERROR_VARIABLE err TIMEOUT 100)
+  if(NOT code EQUAL 2)
+    message(FATAL_ERROR "a 4-rank grid run on 3 ranks: exit code ${code}, expected 2\n${err}")
+  endif()
+  string(REGEX MATCHALL "grainflow: error:" messages "${err}")
+  list(LENGTH messages n)
+  if(NOT n EQUAL 1 OR NOT err MATCHES "decomposition.grid")
+    message(FATAL_ERROR "expected one message naming decomposition.grid:\n${err}")
   endif()
 else()
   message(FATAL_ERROR "run_case.cmake: unknown MODE '${MODE}'")

@@ -5,3 +5,11 @@ grainflow_unit_test(energy_conservation_test SOURCES energy_conservation_test.cp
 grainflow_unit_test(walls_test SOURCES walls_test.cpp)
 grainflow_unit_test(contact_model_test SOURCES contact_model_test.cpp)
 grainflow_unit_test(wall_contact_test SOURCES wall_contact_test.cpp)
+grainflow_unit_test(decomposition_test SOURCES decomposition_test.cpp)
+grainflow_unit_test(diagnostics_test SOURCES diagnostics_test.cpp)
+grainflow_mpi_test(exchange_test SOURCES exchange_test.cpp RANKS 1 2 3 4 5)
+grainflow_mpi_test(simulation_mpi_test SOURCES simulation_mpi_test.cpp RANKS 2 5)
+target_compile_definitions(simulation_mpi_test
+                           PRIVATE GRAINFLOW_TEST_DATA="${PROJECT_SOURCE_DIR}/tests/data")
+grainflow_mpi_test(load_balance_test SOURCES load_balance_test.cpp RANKS 1 3 4)
+grainflow_mpi_test(balanced_planes_mpi_test SOURCES balanced_planes_mpi_test.cpp RANKS 1 2 3 4 5)

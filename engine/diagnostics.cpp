@@ -1,0 +1,135 @@
+#include "engine/diagnostics.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cstdio>
+#include <numeric>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "engine/errors.hpp"
+
+namespace grainflow {
+
+namespace {
+
+constexpr std::array<char, 3> kAxisNames{'x', 'y', 'z'};
+
+// Nine significant digits: timings and plane positions survive the round trip for the plots.
+void append(std::string& row, double value) {
+  std::array<char, 32> text{};
+  std::snprintf(text.data(), text.size(), ",%.9g", value);
+  row += text.data();
+}
+
+void append(std::string& row, std::int64_t value) {
+  row += ',';
+  row += std::to_string(value);
+}
+
+}  // namespace
+
+double imbalance_of(std::span<const double> per_rank_times) {
+  if (per_rank_times.empty()) return 1.0;
+  const double sum = std::accumulate(per_rank_times.begin(), per_rank_times.end(), 0.0);
+  const double mean = sum / static_cast<double>(per_rank_times.size());
+  if (!(mean > 0)) return 1.0;
+  return *std::max_element(per_rank_times.begin(), per_rank_times.end()) / mean;
+}
+
+DiagnosticsCsv::DiagnosticsCsv(std::filesystem::path file, double interval_s)
+    : file_(std::move(file)), interval_s_(interval_s) {}
+
+void DiagnosticsCsv::on_start(const SimulationView& v) {
+  int rank = 0, ranks = 1;
+  MPI_Comm_rank(v.comm, &rank);
+  MPI_Comm_size(v.comm, &ranks);
+  int opened = 1;
+  if (rank == 0) {
+    out_.open(file_, std::ios::out | std::ios::trunc);
+    opened = out_.is_open() ? 1 : 0;
+  }
+  // Every rank throws together, so that none waits in a later gather for a rank that stopped.
+  MPI_Bcast(&opened, 1, MPI_INT, 0, v.comm);
+  if (!opened) throw RunError("cannot write " + file_.string());
+  if (rank == 0) write_header(v, ranks);
+  next_s_ = v.time_s + interval_s_;
+  window_compute_s_ = window_comm_s_ = 0;
+  window_steps_ = 0;
+  sample(v);
+}
+
+void DiagnosticsCsv::on_step(const SimulationView& v) {
+  window_compute_s_ += v.compute_time_s;
+  window_comm_s_ += v.comm_time_s;
+  ++window_steps_;
+  if (v.time_s + 1e-12 < next_s_) return;
+  next_s_ += interval_s_;
+  sample(v);
+}
+
+void DiagnosticsCsv::on_finish(const SimulationView& v) {
+  if (v.step != last_sampled_step_) sample(v);
+}
+
+void DiagnosticsCsv::write_header(const SimulationView& v, int ranks) {
+  std::string header = "step,time_s,particles,contacts,imbalance,rebalances";
+  const auto& grid = v.decomposition.grid();
+  for (int axis = 0; axis < 3; ++axis)
+    for (int k = 1; k < grid[axis]; ++k)
+      header += std::string(",plane_") + kAxisNames[axis] + '_' + std::to_string(k);
+  for (int r = 0; r < ranks; ++r) {
+    const std::string s = std::to_string(r);
+    header += ",particles_" + s + ",contacts_" + s + ",compute_s_" + s + ",comm_s_" + s;
+  }
+  out_ << header << '\n' << std::flush;
+}
+
+void DiagnosticsCsv::sample(const SimulationView& v) {
+  int rank = 0, ranks = 1;
+  MPI_Comm_rank(v.comm, &rank);
+  MPI_Comm_size(v.comm, &ranks);
+  const double steps = static_cast<double>(window_steps_);
+  const std::array<std::int64_t, 2> counts{static_cast<std::int64_t>(v.particles.n_local()),
+                                           v.contacts.particle_pairs + v.contacts.wall};
+  const std::array<double, 2> times{steps > 0 ? window_compute_s_ / steps : 0.0,
+                                    steps > 0 ? window_comm_s_ / steps : 0.0};
+  std::vector<std::int64_t> all_counts(rank == 0 ? 2 * ranks : 0);
+  std::vector<double> all_times(rank == 0 ? 2 * ranks : 0);
+  MPI_Gather(counts.data(), 2, MPI_INT64_T, all_counts.data(), 2, MPI_INT64_T, 0, v.comm);
+  MPI_Gather(times.data(), 2, MPI_DOUBLE, all_times.data(), 2, MPI_DOUBLE, 0, v.comm);
+  last_sampled_step_ = v.step;
+  window_compute_s_ = window_comm_s_ = 0;
+  window_steps_ = 0;
+  if (rank != 0) return;
+
+  std::int64_t particles = 0, contacts = 0;
+  std::vector<double> compute(ranks);
+  for (int r = 0; r < ranks; ++r) {
+    particles += all_counts[2 * r];
+    contacts += all_counts[2 * r + 1];
+    compute[r] = all_times[2 * r];
+  }
+  std::string row = std::to_string(v.step);
+  append(row, v.time_s);
+  append(row, particles);
+  append(row, contacts);
+  append(row, imbalance_of(compute));
+  append(row, v.rebalances);
+  const auto& grid = v.decomposition.grid();
+  for (int axis = 0; axis < 3; ++axis) {
+    const auto planes = v.decomposition.planes(axis);
+    for (int k = 1; k < grid[axis]; ++k) append(row, planes[k]);
+  }
+  for (int r = 0; r < ranks; ++r) {
+    append(row, all_counts[2 * r]);
+    append(row, all_counts[2 * r + 1]);
+    append(row, all_times[2 * r]);
+    append(row, all_times[2 * r + 1]);
+  }
+  // Flushed row by row: a run that is killed keeps what it sampled.
+  out_ << row << '\n' << std::flush;
+}
+
+}  // namespace grainflow

@@ -1,0 +1,60 @@
+#pragma once
+// Particle traffic between ranks: migration to owners and ghost halos, non-blocking
+// point-to-point messages (MPI_Isend / MPI_Irecv).
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include <mpi.h>
+
+#include "engine/decomposition.hpp"
+#include "engine/particle_store.hpp"
+
+namespace grainflow {
+
+/// Owns the message buffers, reused from step to step.
+class Exchange {
+ public:
+  explicit Exchange(MPI_Comm comm);
+
+  /// Sends each local particle outside my box to the rank that owns it (however far away),
+  /// with everything it carries (Gear derivatives, contact history), and appends the particles
+  /// other ranks send me as locals. Needs no ghosts. Collective. Returns the number sent.
+  std::int64_t migrate(ParticleStore& p, const Decomposition& d);
+
+  /// Appends as ghosts, in one block after the locals, copies of the other ranks' particles
+  /// that lie within cutoff_m of my box (lo - cutoff_m <= x < hi + cutoff_m on every axis):
+  /// exchanged face by face along x, then y, then z, with ghosts forwarded, so edge and corner
+  /// neighbours are covered. Ghosts carry id, radius, mass, inertia, layer, x, v, w and their
+  /// contact history with particles (the springs they own; wall springs stay with the owner).
+  /// Needs no ghosts beforehand; throws std::logic_error if a box is narrower than cutoff_m
+  /// (forwarding would miss particles two boxes away). Collective.
+  void halo(ParticleStore& p, const Decomposition& d, double cutoff_m);
+
+ private:
+  /// Posts receives from and sends to the face neighbours low and high (-1: none) without
+  /// waiting; messages travelling up (to high) carry `tag`, travelling down `tag + 1`.
+  void post_faces(int low, int high, int tag, std::span<std::byte> recv_low,
+                  std::span<std::byte> recv_high, std::span<const std::byte> send_low,
+                  std::span<const std::byte> send_high);
+  void wait_all();
+
+  MPI_Comm comm_;
+  int rank_ = 0;
+  int size_ = 1;
+  std::vector<MPI_Request> requests_;
+
+  // Migration: one buffer each way, grouped by rank; per rank (bytes, particles) pairs.
+  std::vector<std::uint8_t> keep_;
+  std::vector<int> dest_;
+  std::vector<std::int64_t> send_meta_, recv_meta_;
+  std::vector<std::size_t> send_offset_, recv_offset_, cursor_;
+  std::vector<std::byte> send_, recv_;
+
+  // Halo: one face pair at a time.
+  std::vector<std::size_t> low_idx_, high_idx_;
+  std::vector<std::byte> send_low_, send_high_, recv_low_, recv_high_;
+};
+
+}  // namespace grainflow

@@ -1,0 +1,70 @@
+#pragma once
+// Dynamic load balancing (Markauskas et al.): measure each rank's compute time, and when a
+// load strays from the mean by more than a threshold, move the planes to even it out.
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include <mpi.h>
+
+#include "engine/case_config.hpp"
+#include "engine/decomposition.hpp"
+#include "engine/particle_store.hpp"
+
+namespace grainflow {
+
+/// One rank's work summed over the steps of a load window.
+struct LoadWindow {
+  double compute_s = 0;       ///< thread CPU time of predict, forces and correct
+  double particle_steps = 0;  ///< sum over steps of the locals
+  double contact_steps = 0;   ///< sum over steps of the locals' contact counts
+  std::int64_t steps = 0;
+};
+
+/// Cost per particle-step and per contact-step, fitted by least squares to the ranks' measured
+/// times (the "contacts" cost: the paper found the work follows contacts, not particles).
+struct CostFit {
+  double per_particle_s = 0;
+  double per_contact_s = 0;
+};
+
+/// Least-squares fit of time = a * particle_steps + b * contact_steps over the windows given,
+/// with a, b >= 0; falls back to one term when the data cannot tell the two apart.
+CostFit fit_cost(const std::vector<LoadWindow>& windows);
+
+/// Measures the load every check interval and, in dynamic mode, moves the planes when any
+/// rank's compute time differs from the mean by more than the threshold. Collective calls are
+/// made at the same steps on every rank.
+class LoadBalancer {
+ public:
+  LoadBalancer(const DecompositionConfig& config, MPI_Comm comm);
+
+  /// Adds one step of this rank's work.
+  void record(double compute_s, const ParticleStore& p);
+  /// True at the steps where loads are compared.
+  bool due(std::int64_t step) const { return step % config_.check_interval_steps == 0; }
+  /// Collective. Compares the window's loads and starts a new window; in dynamic mode, when
+  /// out of balance, moves the planes of d and returns true (the caller then migrates).
+  bool rebalance_if_needed(const ParticleStore& p, Decomposition& d);
+  /// Collective. Imbalance of the current window, if it has steps, else of the last one.
+  double measure_imbalance();
+
+  /// max / mean compute time over ranks in the last measured window (1 = even).
+  double imbalance() const { return imbalance_; }
+  std::int64_t rebalances() const { return rebalances_; }
+
+ private:
+  std::vector<LoadWindow> gather_window();
+  std::vector<double> particle_weights(const ParticleStore& p, const std::vector<LoadWindow>& all);
+  void move_planes(const ParticleStore& p, const std::vector<double>& weight, Decomposition& d);
+
+  DecompositionConfig config_;
+  MPI_Comm comm_;
+  int rank_ = 0;
+  LoadWindow window_;
+  std::vector<LoadWindow> history_;  // past windows of all ranks, for the cost fit
+  double imbalance_ = 1;
+  std::int64_t rebalances_ = 0;
+};
+
+}  // namespace grainflow
