@@ -40,8 +40,10 @@ double width_slack(double lo, double hi, double min_width_m) {
 }
 
 // Ascending planes from lo to hi (exactly), neighbours at least min_width_m apart up to rounding.
-bool valid_planes(const std::vector<double>& p, double lo, double hi, double min_width_m) {
+// A single box has no planes inside, so no ghosts to lose: it may be thinner (a thin domain).
+bool valid_planes(std::span<const double> p, double lo, double hi, double min_width_m) {
   if (p.size() < 2 || p.front() != lo || p.back() != hi) return false;
+  if (p.size() == 2) return lo < hi;
   const double need = min_width_m - width_slack(lo, hi, min_width_m);
   for (std::size_t k = 1; k < p.size(); ++k)
     if (!(p[k] - p[k - 1] >= need) || !(p[k] >= p[k - 1])) return false;
@@ -81,7 +83,8 @@ std::array<int, 3> rank_grid(const CaseConfig& config, int ranks, double min_wid
   }
   for (int a = 0; a < 3; ++a) {
     const double extent_m = config.domain_max[a] - config.domain_min[a];
-    if (!too_narrow(grid[a], min_width_m, extent_m)) continue;
+    // One box along an axis has no planes inside: a domain thinner than a cell is fine.
+    if (grid[a] == 1 || !too_narrow(grid[a], min_width_m, extent_m)) continue;
     const bool slabs = !from_grid && a == d.slab_axis;
     std::ostringstream m;
     m << file << ": " << key << ": " << grid[a] << " " << (slabs ? "slab" : "box")
@@ -165,6 +168,12 @@ int Decomposition::neighbour(int axis, int side) const {
   c[axis] += side == 0 ? -1 : 1;
   if (c[axis] < 0 || c[axis] >= grid_[axis]) return -1;
   return rank_at(c);
+}
+
+bool Decomposition::boxes_at_least(double width_m) const {
+  for (int a = 0; a < 3; ++a)
+    if (!valid_planes(planes_[a], planes_[a].front(), planes_[a].back(), width_m)) return false;
+  return true;
 }
 
 void Decomposition::set_planes(int axis, std::vector<double> planes) {

@@ -51,6 +51,9 @@ class Decomposition {
   /// Moves the planes along `axis`. Throws std::invalid_argument unless there are grid[axis]+1
   /// of them, the ends are the domain bounds and neighbours are at least min_width_m apart.
   void set_planes(int axis, std::vector<double> planes);
+  /// True when every box is at least width_m wide along every axis split into several boxes
+  /// (up to the rounding set_planes allows).
+  bool boxes_at_least(double width_m) const;
   /// No two planes along an axis come closer (one contact-grid cell: closer planes lose ghosts).
   double min_width_m() const { return min_width_m_; }
 

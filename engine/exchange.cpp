@@ -232,12 +232,8 @@ void Exchange::halo(ParticleStore& p, const Decomposition& d, double cutoff_m) {
     throw std::logic_error("Exchange::halo: decomposition does not match the communicator");
   // Forwarding face by face reaches one box further only: a narrower box would hide particles
   // two boxes away. The planes are shared, so every rank throws here alike, before any message.
-  for (int axis = 0; axis < 3; ++axis) {
-    const auto planes = d.planes(axis);
-    for (std::size_t k = 1; planes.size() > 2 && k < planes.size(); ++k)
-      if (planes[k] - planes[k - 1] < cutoff_m * (1 - 1e-12))
-        throw std::logic_error("Exchange::halo: a box is narrower than the cutoff");
-  }
+  if (!d.boxes_at_least(cutoff_m))
+    throw std::logic_error("Exchange::halo: a box is narrower than the cutoff");
   const Box& box = d.my_box();
   for (int axis = 0; axis < 3; ++axis) {
     if (d.grid()[axis] == 1) continue;

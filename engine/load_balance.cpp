@@ -49,7 +49,9 @@ CostFit fit_cost(const std::vector<LoadWindow>& windows) {
   const double det = nn * cc - nc * nc;
   // Nearly collinear data (contacts proportional to particles on every rank) cannot separate
   // the two costs: then the per-particle cost alone explains the times.
-  if (det > 1e-9 * nn * cc) {
+  // det / (nn cc) is sin^2 of the angle between the two data vectors; below 1e-2 timing noise
+  // would be amplified into arbitrary costs.
+  if (det > 1e-2 * nn * cc) {
     fit.per_particle_s = (cc * nt - nc * ct) / det;
     fit.per_contact_s = (nn * ct - nc * nt) / det;
     if (fit.per_particle_s >= 0 && fit.per_contact_s >= 0) return fit;
@@ -87,24 +89,43 @@ std::vector<LoadWindow> LoadBalancer::gather_window() {
   return all;
 }
 
-double LoadBalancer::measure_imbalance() {
-  std::int64_t steps = window_.steps, any = 0;
-  MPI_Allreduce(&steps, &any, 1, MPI_INT64_T, MPI_MAX, comm_);
-  if (any > 0) imbalance_ = max_over_mean(gather_window());
-  return imbalance_;
+double LoadBalancer::final_imbalance() {
+  if (windows_ > 0) return imbalance_;
+  // No check yet: measure the steps so far (every rank has made the same number of them).
+  return window_.steps > 0 ? max_over_mean(gather_window()) : 1.0;
 }
 
 bool LoadBalancer::rebalance_if_needed(const ParticleStore& p, Decomposition& d) {
   const std::vector<LoadWindow> all = gather_window();
   imbalance_ = max_over_mean(all);
+  ++windows_;
   history_.insert(history_.end(), all.begin(), all.end());
   const std::size_t keep = kFitWindowsPerRank * all.size();
   if (history_.size() > keep)
     history_.erase(history_.begin(), history_.end() - static_cast<std::ptrdiff_t>(keep));
-  if (config_.mode != DecompositionMode::kDynamic || all.size() < 2 ||
-      !out_of_balance(all, config_.threshold_percent))
+  if (config_.mode != DecompositionMode::kDynamic || all.size() < 2) return false;
+  if (imbalance_before_move_ > 0) {
+    // The first window after a move tells whether it helped.
+    const bool helped = imbalance_ < imbalance_before_move_;
+    back_off_ = helped ? 0 : std::min(2 * back_off_ + 1, 15);
+    checks_to_skip_ = back_off_;
+    if (!helped) refining_ = false;
+    imbalance_before_move_ = 0;
+  }
+  // Hysteresis: once the threshold is crossed, keep refining down to half of it, so that the
+  // loads do not settle just under the threshold, where noise keeps crossing it.
+  const double threshold = (refining_ ? 0.5 : 1.0) * config_.threshold_percent;
+  if (!out_of_balance(all, threshold)) {
+    refining_ = false;
     return false;
+  }
+  if (checks_to_skip_ > 0) {
+    --checks_to_skip_;
+    return false;
+  }
   move_planes(p, particle_weights(p, all), d);
+  refining_ = true;
+  imbalance_before_move_ = imbalance_;
   ++rebalances_;
   return true;
 }

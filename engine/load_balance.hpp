@@ -33,8 +33,11 @@ struct CostFit {
 CostFit fit_cost(const std::vector<LoadWindow>& windows);
 
 /// Measures the load every check interval and, in dynamic mode, moves the planes when any
-/// rank's compute time differs from the mean by more than the threshold. Collective calls are
-/// made at the same steps on every rank.
+/// rank's compute time differs from the mean by more than the threshold; then it keeps moving
+/// them at each check until every load is within half the threshold. When a move did not
+/// lower the imbalance (the particle positions or the minimum width allow no better), the
+/// next moves wait 1, 3, 7, 15 checks, so a hopeless case does not migrate at every check.
+/// Collective calls are made at the same steps on every rank.
 class LoadBalancer {
  public:
   LoadBalancer(const DecompositionConfig& config, MPI_Comm comm);
@@ -46,8 +49,9 @@ class LoadBalancer {
   /// Collective. Compares the window's loads and starts a new window; in dynamic mode, when
   /// out of balance, moves the planes of d and returns true (the caller then migrates).
   bool rebalance_if_needed(const ParticleStore& p, Decomposition& d);
-  /// Collective. Imbalance of the current window, if it has steps, else of the last one.
-  double measure_imbalance();
+  /// Collective. Imbalance of the last complete window, or of the steps so far if no window
+  /// has completed (a run shorter than one check interval).
+  double final_imbalance();
 
   /// max / mean compute time over ranks in the last measured window (1 = even).
   double imbalance() const { return imbalance_; }
@@ -65,6 +69,11 @@ class LoadBalancer {
   std::vector<LoadWindow> history_;  // past windows of all ranks, for the cost fit
   double imbalance_ = 1;
   std::int64_t rebalances_ = 0;
+  std::int64_t windows_ = 0;          // completed windows
+  double imbalance_before_move_ = 0;  // measured just before the last plane move (0: none yet)
+  int checks_to_skip_ = 0;            // back-off after moves that did not help
+  int back_off_ = 0;
+  bool refining_ = false;  // moved at the last check: aim for half the threshold
 };
 
 }  // namespace grainflow

@@ -22,7 +22,8 @@ struct SimulationView {
   const CaseConfig& config;
   ContactCounts contacts;
   double compute_time_s;  ///< thread CPU time of the last step's predict, forces and correct
-  double comm_time_s;     ///< wall time of the last step's migration and halo exchange
+  double comm_time_s;     ///< wall time of the last step's migration, rebalancing and halo,
+                          ///< including waits for slower ranks
   const Decomposition& decomposition;  ///< the planes and this rank's box
   std::int64_t rebalances;             ///< plane moves so far (the same on every rank)
   double imbalance;  ///< max / mean compute time over ranks in the last load window (1: even)

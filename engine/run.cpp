@@ -64,12 +64,13 @@ int default_check_ranks(const CaseConfig& config, MPI_Comm comm) {
   return size;
 }
 
-void check_case(const CaseConfig& config, MPI_Comm comm, int ranks) {
-  // The particles, walls and grid are checked by building the simulation on the ranks at hand;
-  // the decomposition is checked for the rank count the case will run on.
+void check_case(const CaseConfig& config, int ranks) {
+  // The particles, walls and grid are checked by building the simulation; the decomposition
+  // is checked for the rank count the case will run on.
+  // Each rank builds the whole case on its own (MPI_COMM_SELF), whatever the rank count at hand.
   CaseConfig here = config;
   here.decomposition.grid.reset();
-  const std::unique_ptr<Simulation> sim = make_simulation(here, comm);
+  const std::unique_ptr<Simulation> sim = make_simulation(here, MPI_COMM_SELF);
   if (ranks < 1)
     throw InputError("--ranks " + std::to_string(ranks) + ": expected at least 1 rank");
   rank_grid(config, ranks, sim->cell_size_m());
@@ -100,7 +101,7 @@ RunSummary run_case(const CaseConfig& config, MPI_Comm comm,
   s.particle_steps_per_second =
       s.wall_time_s > 0 ? static_cast<double>(s.particles_initial * s.steps) / s.wall_time_s : 0;
   s.kinetic_energy_final_j = sim.kinetic_energy_j();
-  s.imbalance_final = sim.measure_imbalance();
+  s.imbalance_final = sim.final_imbalance();
   s.rebalances = sim.rebalances();
   return s;
 }

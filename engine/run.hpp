@@ -32,7 +32,7 @@ struct RunSummary {
 
 /// Checks that a case can run on `ranks` ranks: builds the initial particles, the walls and the
 /// grid, and lays out the decomposition (throws InputError).
-void check_case(const CaseConfig& config, MPI_Comm comm, int ranks);
+void check_case(const CaseConfig& config, int ranks);
 /// The rank count `grainflow check` assumes: the case's decomposition.grid, or the ranks at hand.
 int default_check_ranks(const CaseConfig& config, MPI_Comm comm);
 

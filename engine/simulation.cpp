@@ -106,29 +106,30 @@ void Simulation::place_initial_planes() {
 }
 
 void Simulation::collectively(const std::function<void()>& work) const {
-  // A RunError on one rank must stop every rank at the same step: a rank that went on alone
+  // A failure on one rank must stop every rank at the same step: a rank that went on alone
   // would wait forever in the next exchange.
   std::string failure;
+  bool failed = false;
   try {
     work();
   } catch (const RunError& e) {
     failure = e.what();
+    failed = true;
+  } catch (const std::exception& e) {
+    failure = step_context() + e.what();
+    failed = true;
   }
-  int failed = failure.empty() ? 0 : 1, any = 0;
-  MPI_Allreduce(&failed, &any, 1, MPI_INT, MPI_MAX, comm_);
+  int mine = failed ? 1 : 0, any = 0;
+  MPI_Allreduce(&mine, &any, 1, MPI_INT, MPI_MAX, comm_);
   if (failed) throw RunError(failure);
   if (any) throw PeerFailure(step_context() + "another rank failed");
 }
 
-void Simulation::exchange_particles() {
-  const double start = wall_time_s();
+void Simulation::migrate_and_balance() {
   store_.clear_ghosts();
   exchange_.migrate(store_, decomposition_);
   if (balancer_.due(step_) && balancer_.rebalance_if_needed(store_, decomposition_))
     exchange_.migrate(store_, decomposition_);
-  if (step_ % kResortInterval == 0) resort();
-  exchange_.halo(store_, decomposition_, cell_size_m_);
-  last_comm_time_s_ = wall_time_s() - start;
 }
 
 void Simulation::evaluate_forces(double spring_dt_s) {
@@ -162,22 +163,35 @@ void Simulation::step() {
   time_s_ = static_cast<double>(step_) * dt_s_;  // not a running sum, which drifts
   compute_s = thread_cpu_time_s() - compute_s;
   collectively([&] { check_state(); });
-  exchange_particles();
-  const double forces_start = thread_cpu_time_s();
-  double forces_end = forces_start;
+
+  // Exchange and forces under one reduction of failures. Compute time excludes every MPI call:
+  // waiting ranks poll, which thread CPU time would count as work.
+  double comm_s = 0;
   collectively([&] {
+    double start = wall_time_s();
+    migrate_and_balance();
+    comm_s = wall_time_s() - start;
+    if (step_ % kResortInterval == 0) {
+      const double resort_start = thread_cpu_time_s();
+      resort();
+      compute_s += thread_cpu_time_s() - resort_start;
+    }
+    start = wall_time_s();
+    exchange_.halo(store_, decomposition_, cell_size_m_);
+    comm_s += wall_time_s() - start;
+    const double forces_start = thread_cpu_time_s();
     try {
       evaluate_forces(dt_s_);
-      forces_end = thread_cpu_time_s();  // before the reduction, whose polling is not work
     } catch (const RunError& e) {
       throw RunError(step_context() + e.what());
     }
+    compute_s += thread_cpu_time_s() - forces_start;
   });
   const double correct_start = thread_cpu_time_s();
   integrator_->correct(store_, dt_s_);
   store_.history.drop_unmarked(store_.n_local());
-  last_compute_time_s_ =
-      compute_s + (forces_end - forces_start) + (thread_cpu_time_s() - correct_start);
+  last_compute_time_s_ = compute_s + (thread_cpu_time_s() - correct_start);
+  last_comm_time_s_ = comm_s;
   balancer_.record(last_compute_time_s_, store_);
   for (Observer* o : observers_) o->on_step(view());
 }

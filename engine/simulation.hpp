@@ -56,15 +56,16 @@ class Simulation {
   /// Sum over ranks of the particle count.
   std::int64_t particle_count() const;
   std::int64_t rebalances() const { return balancer_.rebalances(); }
-  /// Collective: max / mean compute time over ranks in the latest load window.
-  double measure_imbalance() { return balancer_.measure_imbalance(); }
+  /// Collective: max / mean compute time over ranks in the last complete load window (the
+  /// current one if none has completed).
+  double final_imbalance() { return balancer_.final_imbalance(); }
 
   /// Steps between re-sorts of the locals in cell order (memory locality).
   static constexpr int kResortInterval = 100;
 
  private:
   void place_initial_planes();
-  void exchange_particles();
+  void migrate_and_balance();
   void evaluate_forces(double spring_dt_s);
   void collectively(const std::function<void()>& work) const;
   std::string step_context() const;
@@ -97,6 +98,5 @@ class Simulation {
 
 /// Largest radius of a list of particle specs (sets the cell size).
 double max_radius(const std::vector<ParticleSpec>& particles);
-
 
 }  // namespace grainflow

@@ -23,6 +23,10 @@ int rank_of(MPI_Comm comm) {
 // prints its message, so that an error every rank meets (a bad case file) is printed once.
 template <class F>
 int guarded(MPI_Comm comm, F&& body) {
+  // Its own communicator, so that the reductions below can never pair with a collective that
+  // another rank is still inside.
+  MPI_Comm guard = MPI_COMM_NULL;
+  MPI_Comm_dup(comm, &guard);
   int code = grainflow::kExitSuccess;
   std::string message;
   bool peer = false;  // failed only because another rank did, which reports why
@@ -39,13 +43,14 @@ int guarded(MPI_Comm comm, F&& body) {
     code = grainflow::kExitRunFailure;
   }
   int size = 1;
-  MPI_Comm_size(comm, &size);
+  MPI_Comm_size(guard, &size);
   int worst = code;
-  const int mine = code != grainflow::kExitSuccess && !peer ? rank_of(comm) : size;
+  const int mine = code != grainflow::kExitSuccess && !peer ? rank_of(guard) : size;
   int first_failing = size;
-  MPI_Allreduce(&code, &worst, 1, MPI_INT, MPI_MAX, comm);
-  MPI_Allreduce(&mine, &first_failing, 1, MPI_INT, MPI_MIN, comm);
-  if (first_failing == rank_of(comm)) std::cerr << message << std::endl;
+  MPI_Allreduce(&code, &worst, 1, MPI_INT, MPI_MAX, guard);
+  MPI_Allreduce(&mine, &first_failing, 1, MPI_INT, MPI_MIN, guard);
+  if (first_failing == rank_of(guard)) std::cerr << message << std::endl;
+  MPI_Comm_free(&guard);
   return worst;
 }
 
@@ -53,7 +58,7 @@ int check(const std::string& case_path, int ranks, MPI_Comm comm) {
   return guarded(comm, [&] {
     const grainflow::CaseConfig config = grainflow::read_case_file(case_path);
     if (ranks == 0) ranks = grainflow::default_check_ranks(config, comm);
-    grainflow::check_case(config, comm, ranks);
+    grainflow::check_case(config, ranks);
     if (rank_of(comm) == 0)
       std::cout << case_path << ": ok for " << ranks << (ranks == 1 ? " rank" : " ranks")
                 << std::endl;
@@ -63,15 +68,22 @@ int check(const std::string& case_path, int ranks, MPI_Comm comm) {
 int run(const std::string& case_path, const std::filesystem::path& output_dir, MPI_Comm comm) {
   return guarded(comm, [&] {
     const grainflow::CaseConfig config = grainflow::read_case_file(case_path);
+    // Rank 0 creates the directory; every rank learns whether it could, so all stop together.
+    std::string failure;
     if (rank_of(comm) == 0) {
       std::error_code ec;
       std::filesystem::create_directories(output_dir, ec);
-      if (ec)
-        throw grainflow::InputError("--output " + output_dir.string() +
-                                    ": cannot create the directory: " + ec.message());
+      if (ec) failure = ec.message();
+    }
+    int failed = failure.empty() ? 0 : 1;
+    MPI_Bcast(&failed, 1, MPI_INT, 0, comm);
+    if (failed)
+      throw grainflow::InputError("--output " + output_dir.string() +
+                                  ": cannot create the directory" +
+                                  (failure.empty() ? "" : ": " + failure));
+    if (rank_of(comm) == 0)
       std::cout << "grainflow " << GRAINFLOW_VERSION << ": case '" << config.name << "' from "
                 << case_path << ", output in " << output_dir.string() << std::endl;
-    }
     const grainflow::RunSummary summary =
         grainflow::run_case(config, comm, output_dir, {}, std::cout);
     if (rank_of(comm) == 0) {

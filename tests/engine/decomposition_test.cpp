@@ -529,6 +529,17 @@ TEST(RankGrid, RefusesMoreBoxesThanTheDomainHoldsAtMinimumWidth) {
   EXPECT_TRUE(has(five, "decomposition.axis")) << five;
 }
 
+TEST(RankGrid, OneBoxMayBeThinnerThanACell) {
+  // A thin (quasi-2D) domain: one box along the thin axis has no planes inside, no ghosts.
+  CaseConfig c = grid_case();
+  c.domain_min.y() = -1e-3;
+  c.domain_max.y() = 1e-3;
+  EXPECT_EQ(rank_grid(c, 3, 2.3e-3), (std::array<int, 3>{1, 1, 3}));
+  EXPECT_NO_THROW(Decomposition(c.domain_min, c.domain_max, {1, 1, 3}, 2.3e-3, 0));
+  c.decomposition.grid = std::array<int, 3>{1, 2, 1};
+  EXPECT_TRUE(has(error_of([&] { rank_grid(c, 2, 2.3e-3); }), "decomposition.grid"));
+}
+
 TEST(RankGrid, RefusesFewerThanOneRank) {
   const CaseConfig c = grid_case();
   EXPECT_TRUE(has(error_of([&] { rank_grid(c, 0, 1e-3); }), "CASE.toml: ")) << "0 ranks";

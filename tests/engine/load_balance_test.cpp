@@ -125,13 +125,13 @@ double median_of_last(std::vector<double> s, std::size_t n) {
   return s[s.size() / 2];
 }
 
-// Thread CPU time over windows of 100 steps of ~0.5 ms varies by several percent when four
+// Thread CPU time over windows of 200 steps of ~0.5 ms varies by several percent when four
 // ranks share two cores, and max / mean is biased upwards by that noise: hence a threshold of
-// 25 %, well below the static imbalance (about 1.5) and well above the noise.
-constexpr double kThresholdPercent = 25;
+// 30 %, well below the static imbalance (1.4 to 1.8) and well above the noise.
+constexpr double kThresholdPercent = 30;
 
 double settled_imbalance(DecompositionMode mode, LoadCost cost, std::int64_t* rebalances) {
-  constexpr int kInterval = 100;
+  constexpr int kInterval = 200;
   CaseConfig c = testing::test_case(testing::test_material(0.5, 0.4), 5e-6);
   c.particles.diameter_max_m = kDiameter;
   c.walls = dense_block_walls();
@@ -145,7 +145,7 @@ double settled_imbalance(DecompositionMode mode, LoadCost cost, std::int64_t* re
   for (int s = 0; s < 25 * kInterval; ++s) sim.step();
   *rebalances = sim.rebalances();
   // The median of the last windows: one window can be off when the machine is busy.
-  return median_of_last(recorder.samples, 7);
+  return median_of_last(recorder.samples, 9);
 }
 
 TEST(DynamicBalancing, EvensOutASkewedPackingThatStaticPlanesLeaveUneven) {

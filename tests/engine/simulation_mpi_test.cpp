@@ -152,14 +152,16 @@ TEST(ReproducibleMode, TrajectoriesAreBitIdenticalOnAnyDecomposition) {
   const FinalState reference = run_layout(all.front());
   if (rank_of(MPI_COMM_WORLD) == 0) {
     // Nothing lost or duplicated, and the bed really moved.
-    ASSERT_EQ(reference.id.size(), 2000u);
-    for (std::size_t k = 0; k < reference.id.size(); ++k) ASSERT_EQ(reference.id[k], k + 1);
+    // EXPECT, not ASSERT: rank 0 must not leave while the others go on to the next layout.
+    EXPECT_EQ(reference.id.size(), 2000u);
+    for (std::size_t k = 0; k < reference.id.size(); ++k) EXPECT_EQ(reference.id[k], k + 1);
   }
   for (std::size_t l = 1; l < all.size(); ++l) {
     const FinalState run = run_layout(all[l]);
     if (rank_of(MPI_COMM_WORLD) != 0) continue;
     SCOPED_TRACE(all[l].name());
-    ASSERT_EQ(run.id, reference.id);
+    EXPECT_EQ(run.id, reference.id);
+    if (run.id != reference.id) continue;
     if (all[l].mode == DecompositionMode::kDynamic) {
       EXPECT_GT(run.rebalances, 0);
     }
