@@ -8,9 +8,9 @@
 
 namespace grainflow {
 
-/// Prints step, time, kinetic energy, contacts, load imbalance, rebalances and throughput every
-/// `interval_s` simulated seconds. Every rank must call it (it reduces over ranks); only rank 0
-/// prints.
+/// Prints step, time, kinetic energy, contacts, the spread of particles and time over ranks,
+/// the load imbalance, rebalances and throughput every `interval_s` simulated seconds. Every rank
+/// must call it (it reduces over ranks); only rank 0 prints.
 class ProgressLog : public Observer {
  public:
   ProgressLog(std::ostream& out, double interval_s);
@@ -23,6 +23,8 @@ class ProgressLog : public Observer {
   double interval_s_;
   double next_s_ = 0;
   std::int64_t last_step_ = 0;
+  double window_compute_s_ = 0;  // this rank's compute and comm time since the last line
+  double window_comm_s_ = 0;
   std::chrono::steady_clock::time_point last_wall_;
 };
 

@@ -4,7 +4,8 @@
 # Prints particle-steps/s at 1 and 2 ranks (median of REPETITIONS, interleaved), the parallel
 # efficiency, and the imbalance (max / mean compute time over ranks) with static and dynamic
 # planes at 4 oversubscribed ranks: the summary's final value and the mean over the run's
-# diagnostics. A benchmark, not a test: it never fails on a timing.
+# diagnostics; and what reproducible mode costs at 2 ranks. A benchmark, not a test: it never
+# fails on a timing.
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 build=${1:-$here/../../build}
@@ -16,6 +17,8 @@ export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 
 sed 's/^mode = "dynamic"/mode = "static"/' "$here/settle_20k.toml" >"$work/static.toml"
 cp "$here/settle_20k.toml" "$work/dynamic.toml"
+sed 's/^check_interval_steps = 100/check_interval_steps = 100\nreproducible = true/' \
+  "$here/settle_20k.toml" >"$work/reproducible.toml"
 
 field() { sed -n "s/.*\"$2\": \([0-9.e+-]*\).*/\1/p" "$1/summary.json"; }
 median() { sort -g | awk '{v[NR]=$1} END {print (NR%2) ? v[(NR+1)/2] : (v[NR/2]+v[NR/2+1])/2}'; }
@@ -50,3 +53,8 @@ for mode in static dynamic; do
     "$(field "$work/np4_$mode" rebalances), $(field "$work/np4_$mode" particle_steps_per_second)" \
     "particle-steps/s"
 done
+
+run 2 "$work/reproducible.toml" "$work/np2_reproducible"
+x=$(field "$work/np2_reproducible" particle_steps_per_second)
+awk -v x="$x" -v b="$r2" \
+  'BEGIN {printf "2 ranks, reproducible mode: %.4g particle-steps/s, %.2f of the default mode\n", x, x/b}'
