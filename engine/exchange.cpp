@@ -63,13 +63,24 @@ std::size_t ghost_size(const ParticleStore& p, std::size_t i) {
   return kGhostFixedBytes + p.history.packed_size(i, true);
 }
 
-std::size_t pack_migrant(const ParticleStore& p, std::size_t i, std::byte* out) {
-  std::byte* o = out;
+// What migrants and ghosts both carry first: id, radius, mass, inertia, layer.
+std::byte* put_identity(const ParticleStore& p, std::size_t i, std::byte* o) {
   o = put(o, p.id[i]);
   o = put(o, p.radius[i]);
   o = put(o, p.mass[i]);
   o = put(o, p.inertia[i]);
-  o = put(o, p.layer[i]);
+  return put(o, p.layer[i]);
+}
+const std::byte* get_identity(ParticleStore& p, std::size_t i, const std::byte* c) {
+  c = get(c, p.id[i]);
+  c = get(c, p.radius[i]);
+  c = get(c, p.mass[i]);
+  c = get(c, p.inertia[i]);
+  return get(c, p.layer[i]);
+}
+
+std::size_t pack_migrant(const ParticleStore& p, std::size_t i, std::byte* out) {
+  std::byte* o = put_identity(p, i, out);
   o = put(o, p.contacts[i]);
   for (const auto field : kMigrantVectors) o = put_vec(o, (p.*field)[i]);
   o += p.history.pack(i, o, false);
@@ -77,12 +88,7 @@ std::size_t pack_migrant(const ParticleStore& p, std::size_t i, std::byte* out) 
 }
 
 std::size_t unpack_migrant(ParticleStore& p, std::size_t i, const std::byte* in) {
-  const std::byte* c = in;
-  c = get(c, p.id[i]);
-  c = get(c, p.radius[i]);
-  c = get(c, p.mass[i]);
-  c = get(c, p.inertia[i]);
-  c = get(c, p.layer[i]);
+  const std::byte* c = get_identity(p, i, in);
   c = get(c, p.contacts[i]);
   for (const auto field : kMigrantVectors) c = get_vec(c, (p.*field)[i]);
   c += p.history.unpack(i, c);
@@ -90,24 +96,14 @@ std::size_t unpack_migrant(ParticleStore& p, std::size_t i, const std::byte* in)
 }
 
 std::size_t pack_ghost(const ParticleStore& p, std::size_t i, std::byte* out) {
-  std::byte* o = out;
-  o = put(o, p.id[i]);
-  o = put(o, p.radius[i]);
-  o = put(o, p.mass[i]);
-  o = put(o, p.inertia[i]);
-  o = put(o, p.layer[i]);
+  std::byte* o = put_identity(p, i, out);
   for (const auto field : kGhostVectors) o = put_vec(o, (p.*field)[i]);
   o += p.history.pack(i, o, true);
   return static_cast<std::size_t>(o - out);
 }
 
 std::size_t unpack_ghost(ParticleStore& p, std::size_t i, const std::byte* in) {
-  const std::byte* c = in;
-  c = get(c, p.id[i]);
-  c = get(c, p.radius[i]);
-  c = get(c, p.mass[i]);
-  c = get(c, p.inertia[i]);
-  c = get(c, p.layer[i]);
+  const std::byte* c = get_identity(p, i, in);
   for (const auto field : kGhostVectors) c = get_vec(c, (p.*field)[i]);
   c += p.history.unpack(i, c);
   return static_cast<std::size_t>(c - in);

@@ -43,14 +43,7 @@ void require_clear_of_walls(const CaseConfig& config, const std::vector<Particle
 std::unique_ptr<Simulation> make_simulation(const CaseConfig& config, MPI_Comm comm) {
   const std::vector<ParticleSpec> all = generate_particles(config);
   require_clear_of_walls(config, all, make_walls(config.walls));
-  int rank = 0, size = 1;
-  MPI_Comm_rank(comm, &rank);
-  MPI_Comm_size(comm, &size);
-  std::vector<ParticleSpec> share;
-  for (std::size_t i = static_cast<std::size_t>(rank); i < all.size();
-       i += static_cast<std::size_t>(size))
-    share.push_back(all[i]);
-  return std::make_unique<Simulation>(config, share, comm);
+  return std::make_unique<Simulation>(config, round_robin_share(all, comm), comm);
 }
 }  // namespace
 

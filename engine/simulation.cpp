@@ -62,6 +62,15 @@ double wall_time_s() {
 }
 }  // namespace
 
+std::vector<ParticleSpec> round_robin_share(const std::vector<ParticleSpec>& all, MPI_Comm comm) {
+  const auto rank = static_cast<std::size_t>(rank_of(comm));
+  const auto size = static_cast<std::size_t>(size_of(comm));
+  std::vector<ParticleSpec> share;
+  share.reserve(all.size() / size + 1);
+  for (std::size_t i = rank; i < all.size(); i += size) share.push_back(all[i]);
+  return share;
+}
+
 double max_radius(const std::vector<ParticleSpec>& particles) {
   double r = 0;
   for (const ParticleSpec& p : particles) r = std::max(r, p.radius_m);

@@ -96,6 +96,10 @@ class Simulation {
   bool started_ = false;
 };
 
+/// Every size-th particle of `all`, starting at this rank's index: a share for the Simulation
+/// constructor when every rank holds the whole list.
+std::vector<ParticleSpec> round_robin_share(const std::vector<ParticleSpec>& all, MPI_Comm comm);
+
 /// Largest radius of a list of particle specs (sets the cell size).
 double max_radius(const std::vector<ParticleSpec>& particles);
 

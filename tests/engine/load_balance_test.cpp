@@ -96,14 +96,7 @@ std::vector<ParticleSpec> skewed_packing(MPI_Comm comm) {
       for (int i = 0; i < 10; ++i)
         all.push_back(
             testing::sphere(id++, 0.5 * d, Vec3(i, j, k) * 4e-3 + Vec3(0, 0, 0.035 + jitter(rng))));
-  int rank = 0, size = 1;
-  MPI_Comm_rank(comm, &rank);
-  MPI_Comm_size(comm, &size);
-  std::vector<ParticleSpec> share;
-  for (std::size_t i = static_cast<std::size_t>(rank); i < all.size();
-       i += static_cast<std::size_t>(size))
-    share.push_back(all[i]);
-  return share;
+  return round_robin_share(all, comm);
 }
 
 // The imbalance the balancer measured at each of its checks.

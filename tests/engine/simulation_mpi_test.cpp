@@ -66,11 +66,7 @@ std::vector<ParticleSpec> share_of(const CaseConfig& c, MPI_Comm comm) {
     p.velocity = Vec3(v(rng), v(rng), v(rng));
     p.angular_velocity = Vec3(w(rng), w(rng), w(rng));
   }
-  std::vector<ParticleSpec> share;
-  for (std::size_t i = static_cast<std::size_t>(rank_of(comm)); i < all.size();
-       i += static_cast<std::size_t>(size_of(comm)))
-    share.push_back(all[i]);
-  return share;
+  return round_robin_share(all, comm);
 }
 
 /// Ids and (x, v, w) of all particles on comm's rank 0, sorted by id.
