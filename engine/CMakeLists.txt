@@ -10,6 +10,7 @@ add_library(grainflow_engine
   decomposition.cpp
   diagnostics.cpp
   exchange.cpp
+  hopper_geometry.cpp
   integrator.cpp
   load_balance.cpp
   material.cpp
@@ -18,6 +19,7 @@ add_library(grainflow_engine
   progress_log.cpp
   run.cpp
   simulation.cpp
+  stl_reader.cpp
   wall_index.cpp
   walls.cpp
 )

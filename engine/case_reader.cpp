@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <fstream>
+#include <iterator>
 #include <limits>
 #include <map>
 #include <numbers>
@@ -17,7 +18,9 @@
 
 #include "engine/cell_grid.hpp"
 #include "engine/errors.hpp"
+#include "engine/hopper_geometry.hpp"
 #include "engine/material.hpp"
+#include "engine/stl_reader.hpp"
 
 namespace grainflow {
 namespace {
@@ -449,23 +452,26 @@ std::vector<Vec3> box_face(const Vec3& lo, const Vec3& hi, std::size_t face) {
   return v;
 }
 
-void read_wall(const Field& f, std::vector<WallConfig>& walls) {
-  const std::string type =
-      TableReader(f, {"name", "type", "vertices", "min", "max", "open", "remove_at"})
-          .get("type", Text{{"polygon", "box"}});
-  const bool box = type == "box";
-  const TableReader t(
-      f, box ? std::vector<std::string>{"name", "type", "min", "max", "open", "remove_at"}
-             : std::vector<std::string>{"name", "type", "vertices", "remove_at"});
-  const std::string name = t.get("name", Text{});
-  const std::optional<double> remove_at = t.get_optional("remove_at", Number{kNonNegative, "s"});
-  if (!box) {
-    std::vector<Vec3> vertices = t.get("vertices", PointList{"m"});
-    if (const auto defect = polygon_defect(vertices))
-      t.field("vertices").fail("expected a planar convex polygon, but it " + *defect);
-    walls.push_back({name, std::move(vertices), remove_at});
-    return;
-  }
+// The keys each wall type allows.
+const std::vector<std::pair<std::string, std::vector<std::string>>> kWallTypes = {
+    {"polygon", {"name", "type", "vertices", "remove_at"}},
+    {"box", {"name", "type", "min", "max", "open", "remove_at"}},
+    {"stl", {"name", "type", "file", "scale", "remove_at"}},
+    {"hopper",
+     {"name", "type", "orifice", "orifice_z", "section", "funnel_angle", "top", "lid", "box_min",
+      "box_max", "gate_remove_at", "open_box_faces"}},
+};
+
+void read_polygon_wall(const TableReader& t, const std::string& name,
+                       std::optional<double> remove_at, std::vector<WallConfig>& walls) {
+  std::vector<Vec3> vertices = t.get("vertices", PointList{"m"});
+  if (const auto defect = polygon_defect(vertices))
+    t.field("vertices").fail("expected a planar convex polygon, but it " + *defect);
+  walls.push_back({name, std::move(vertices), remove_at});
+}
+
+void read_box_wall(const TableReader& t, const Field& f, const std::string& name,
+                   std::optional<double> remove_at, std::vector<WallConfig>& walls) {
   const Vec3 lo = t.get("min", Point{kAnyNumber, "m"});
   const Vec3 hi = t.get("max", Point{kAnyNumber, "m"});
   require_ordered(lo, hi, f.key + ".min", t.field("max"));
@@ -477,6 +483,91 @@ void read_wall(const Field& f, std::vector<WallConfig>& walls) {
     if (std::find(open.begin(), open.end(), kBoxFaces[face]) == open.end())
       walls.push_back({name + "." + kBoxFaces[face], box_face(lo, hi, face), remove_at});
   }
+}
+
+// A facet's wall is NAME.K; the file is found relative to the case file, as a user who keeps
+// a case and its meshes together would expect from any working directory.
+void read_stl_wall(const TableReader& t, const Field& f, const std::string& name,
+                   std::optional<double> remove_at, std::vector<WallConfig>& walls) {
+  const std::string file = t.get("file", Text{});
+  const double scale = t.get_optional("scale", Number{kPositive}).value_or(1.0);
+  const std::filesystem::path path =
+      (std::filesystem::path(f.file).parent_path() / file).lexically_normal();
+  try {
+    std::vector<WallConfig> facets = read_ascii_stl(path.string(), name, remove_at, scale);
+    walls.insert(walls.end(), std::make_move_iterator(facets.begin()),
+                 std::make_move_iterator(facets.end()));
+  } catch (const InputError& e) {
+    t.field("file").fail(std::string("expected an ASCII STL file, but ") + e.what());
+  }
+}
+
+void read_hopper_wall(const TableReader& t, const Field& f, const std::string& name,
+                      std::vector<WallConfig>& walls) {
+  HopperConfig h;
+  h.name = name;
+  h.orifice_m = t.get("orifice", Number{kPositive, "m"});
+  h.orifice_z_m = t.get("orifice_z", Number{kAnyNumber, "m"});
+  h.section_m = t.get("section", Number{kPositive, "m"});
+  if (!(h.orifice_m < h.section_m))
+    t.field("orifice").expected(
+        "an orifice narrower than the section (" + f.key + ".section = " + num(h.section_m) + " m)",
+        num(h.orifice_m));
+  h.funnel_angle_deg = t.get("funnel_angle", Number{{0, 90, true, true}, "degrees"});
+  h.top_z_m = t.get("top", Number{kAnyNumber, "m"});
+  const double funnel_top = hopper_funnel_top_z(h);
+  if (!(h.top_z_m > funnel_top))
+    t.field("top").expected("a top above the funnel's upper edge at z = " + approx(funnel_top) +
+                                " m (orifice_z + (section - orifice) / 2 * tan(funnel_angle))",
+                            num(h.top_z_m));
+  h.lid = t.get_optional("lid", Boolean{}).value_or(false);
+  h.box_min = t.get("box_min", Point{kAnyNumber, "m"});
+  h.box_max = t.get("box_max", Point{kAnyNumber, "m"});
+  require_ordered(h.box_min, h.box_max, f.key + ".box_min", t.field("box_max"));
+  // The box's ceiling is the orifice plane: a gap between them would let grains out sideways.
+  if (h.box_max.z() != h.orifice_z_m)
+    t.field("box_max").fail(
+        "expected z = orifice_z = " + num(h.orifice_z_m) +
+        " (the box's ceiling holds the orifice), got z = " + num(h.box_max.z()));
+  const double a = 0.5 * h.orifice_m;
+  for (std::size_t axis = 0; axis < 2; ++axis) {
+    if (!(h.box_min[axis] < -a && h.box_max[axis] > a))
+      t.field("box_max").fail(
+          std::string("expected the orifice (") + kAxisNames[axis] + " in [" + num(-a) + ", " +
+          num(a) + "] about the hopper's axis x = y = 0) strictly inside the box, but the box's " +
+          kAxisNames[axis] + " is [" + num(h.box_min[axis]) + ", " + num(h.box_max[axis]) + "]");
+  }
+  h.gate_remove_at_s = t.get_optional("gate_remove_at", Number{kNonNegative, "s"});
+  h.open_box_faces =
+      t.get_optional("open_box_faces", ChoiceList{kBoxFaces}).value_or(std::vector<std::string>{});
+  std::vector<WallConfig> faces = hopper_walls(h);
+  // Dimensions a hair apart (a box a nanometre wider than the orifice) can still leave a sliver.
+  for (const WallConfig& w : faces)
+    if (const auto defect = polygon_defect(w.vertices))
+      f.fail("the generated face \"" + w.name + "\" " + *defect + "; check the dimensions");
+  walls.insert(walls.end(), std::make_move_iterator(faces.begin()),
+               std::make_move_iterator(faces.end()));
+}
+
+void read_wall(const Field& f, std::vector<WallConfig>& walls) {
+  // The type decides which keys are allowed, so it is read first, from a reader that refuses
+  // nothing; an unknown key is then reported with the allowed keys of this type.
+  std::vector<std::string> type_names;
+  for (const auto& [type, keys] : kWallTypes) type_names.push_back(type);
+  std::vector<std::string> present;
+  if (f.value.is_table())
+    for (const auto& entry : f.value.as_table()) present.push_back(entry.first);
+  const std::string type = TableReader(f, present).get("type", Text{type_names});
+  const auto& keys = std::find_if(kWallTypes.begin(), kWallTypes.end(), [&](const auto& k) {
+                       return k.first == type;
+                     })->second;
+  const TableReader t(f, keys);
+  const std::string name = t.get("name", Text{});
+  if (type == "hopper") return read_hopper_wall(t, f, name, walls);
+  const std::optional<double> remove_at = t.get_optional("remove_at", Number{kNonNegative, "s"});
+  if (type == "polygon") return read_polygon_wall(t, name, remove_at, walls);
+  if (type == "box") return read_box_wall(t, f, name, remove_at, walls);
+  read_stl_wall(t, f, name, remove_at, walls);
 }
 
 std::vector<WallConfig> read_walls(const TableReader& top) {

@@ -573,7 +573,7 @@ const BadInput kBadInputs[] = {
      "decomposition.reproducible", "reproducible", "expected true or false, got a string"},
     // Walls.
     {"unknown_wall_type", "type = \"polygon\"", "type = \"sphere\"", "walls[0].type", "\"sphere\"",
-     "expected one of \"polygon\", \"box\", got \"sphere\""},
+     "expected one of \"polygon\", \"box\", \"stl\", \"hopper\", got \"sphere\""},
     {"two_vertices",
      "[[-0.05, -0.05, 0.0], [0.05, -0.05, 0.0], [0.05, 0.05, 0.0], [-0.05, 0.05, 0.0]]",
      "[[-0.05, -0.05, 0.0], [0.05, -0.05, 0.0]]", "walls[0].vertices", "vertices",

@@ -336,5 +336,64 @@ INSTANTIATE_TEST_SUITE_P(Cases, RestingSphere,
                            return std::string(integrator_name(info.param));
                          });
 
+// ---------------------------------------------------------------------------------------------
+// A floor of two coplanar triangles (as an STL mesh gives): on their shared diagonal a sphere
+// is seen by both, and must feel one contact, the same as on a single square floor.
+
+/// Force and contact count on a sphere at rest at (x, y) with overlap `overlap_m`, after one
+/// step on `floor` (no gravity: the only force is the wall's).
+struct FloorPush {
+  Vec3 force;
+  int contacts;
+};
+
+FloorPush push_on(const std::vector<WallConfig>& floor, double x, double y, double overlap_m) {
+  const MaterialConfig material = testing::test_material(0.5, 0.4);
+  CaseConfig config = wall_case(material, 1.0e-7, IntegratorKind::kVelocityVerlet);
+  config.walls = floor;
+  Simulation sim(config, {testing::sphere(1, kRadius, Vec3(x, y, kRadius - overlap_m))},
+                 MPI_COMM_WORLD);
+  sim.step();
+  return {sim.particles().force[0], sim.particles().contacts[0]};
+}
+
+TEST(TwoTriangleFloor, SphereOnTheSharedDiagonalFeelsOneContact) {
+  constexpr double h = 0.009;
+  const std::vector<WallConfig> square = {testing::horizontal_wall(0.0, h)};
+  // The square cut along its diagonal from (-h, -h) to (h, h).
+  const std::vector<WallConfig> triangles = {
+      WallConfig{"lower", {{-h, -h, 0}, {h, -h, 0}, {h, h, 0}}, {}},
+      WallConfig{"upper", {{-h, -h, 0}, {h, h, 0}, {-h, h, 0}}, {}}};
+  const double overlap = 2e-5;
+  const PairMaterial pm =
+      combine(testing::test_material(0.5, 0.4), testing::test_material(0.5, 0.4));
+  // Hertz: F = 4/3 E* sqrt(R) delta^(3/2); the sphere barely moves in one step of 1e-7 s.
+  const double hertz_n =
+      4.0 / 3.0 * pm.effective_youngs_pa * std::sqrt(kRadius) * std::pow(overlap, 1.5);
+  // Along the diagonal, its ends included, and a hair off it either side (within and beyond
+  // the walls' edge tolerance).
+  for (const double s : {-1.0, -0.999, -0.7, -0.31, 0.0, 0.123, 0.5, 0.98, 1.0}) {
+    for (const double off : {0.0, 1e-15, -1e-15, 1e-9, -1e-9}) {
+      const double x = s * h + off, y = s * h - off;
+      const FloorPush one = push_on(square, x, y, overlap);
+      const FloorPush two = push_on(triangles, x, y, overlap);
+      EXPECT_EQ(two.contacts, 1) << "s = " << s << ", off = " << off;
+      EXPECT_EQ(one.contacts, 1) << "s = " << s << ", off = " << off;
+      // Within the walls' edge tolerance (1e-12 of their size, ~1e-14 m) of the diagonal the
+      // contact point is the nearest point of the edge, not the projection: the normal tilts by
+      // at most that over R, 1e-11. A second contact would double the force.
+      EXPECT_NEAR((two.force - one.force).norm(), 0.0, 1e-10 * one.force.norm())
+          << "s = " << s << ", off = " << off;
+      EXPECT_NEAR(two.force.z(), one.force.z(), 1e-12 * one.force.z())
+          << "s = " << s << ", off = " << off;
+      // Inside the square's corner sectors the sphere sees only the corner, so only for
+      // |s| < 1 is the whole push the Hertz force of its overlap.
+      if (std::abs(s) < 1) {
+        EXPECT_NEAR(two.force.z(), hertz_n, 1e-3 * hertz_n) << "s = " << s << ", off = " << off;
+      }
+    }
+  }
+}
+
 }  // namespace
 }  // namespace grainflow
