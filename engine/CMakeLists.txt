@@ -9,6 +9,7 @@ add_library(grainflow_engine
   contact_model.cpp
   decomposition.cpp
   diagnostics.cpp
+  discharge.cpp
   exchange.cpp
   hopper_geometry.cpp
   integrator.cpp

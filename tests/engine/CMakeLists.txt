@@ -13,6 +13,7 @@ target_compile_definitions(simulation_mpi_test
                            PRIVATE GRAINFLOW_TEST_DATA="${PROJECT_SOURCE_DIR}/tests/data")
 grainflow_mpi_test(load_balance_test SOURCES load_balance_test.cpp RANKS 1 3 4)
 grainflow_mpi_test(balanced_planes_mpi_test SOURCES balanced_planes_mpi_test.cpp RANKS 1 2 3 4 5)
+grainflow_unit_test(discharge_test SOURCES discharge_test.cpp)
 grainflow_unit_test(stl_reader_test SOURCES stl_reader_test.cpp)
 target_compile_definitions(stl_reader_test PRIVATE GRAINFLOW_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 grainflow_unit_test(hopper_geometry_test SOURCES hopper_geometry_test.cpp)
