@@ -65,6 +65,14 @@ struct DecompositionConfig {
   bool reproducible = false;  ///< bit-identical trajectories on any number of ranks
 };
 
+/// Discharge measurement through a horizontal plane (the orifice's), and Beverloo's prediction.
+struct DischargeConfig {
+  double plane_z_m = 0;           ///< height of the orifice plane
+  double orifice_side_m = 0;      ///< side of the square orifice, for Beverloo's D0
+  double interval_s = 0;          ///< simulated seconds between discharge.csv rows
+  double packing_fraction = 0.6;  ///< bulk density / particle density, for Beverloo
+};
+
 struct CaseConfig {
   std::string source_path;  ///< the file it was read from, for messages
   std::string name;
@@ -85,6 +93,7 @@ struct CaseConfig {
   std::vector<WallConfig> walls;
   OutputConfig output;
   DecompositionConfig decomposition;
+  std::optional<DischargeConfig> discharge;  ///< absent: no discharge measurement
 };
 
 }  // namespace grainflow

@@ -643,6 +643,18 @@ DecompositionConfig read_decomposition(const TableReader& t, const CaseConfig& c
   return d;
 }
 
+/// The [discharge] table; the plane must cut the domain, or nothing could ever pass it.
+DischargeConfig read_discharge(const TableReader& t, const CaseConfig& c) {
+  DischargeConfig d;
+  d.plane_z_m = t.get("plane_z", Number{{c.domain_min.z(), c.domain_max.z(), true, true}, "m"});
+  d.orifice_side_m = t.get("orifice_side", Number{kPositive, "m"});
+  d.interval_s =
+      t.get_optional("interval", Number{kPositive, "s"}).value_or(c.output.diagnostics_interval_s);
+  d.packing_fraction =
+      t.get_optional("packing_fraction", Number{{0, 1, true, true}}).value_or(d.packing_fraction);
+  return d;
+}
+
 /// Refuses a time step above the Rayleigh bound of the smallest particle, unless allowed.
 void check_time_step(const TableReader& time, const CaseConfig& c) {
   const double rayleigh_s = rayleigh_time_s(c.particles.diameter_min_m / 2, c.particle_material);
@@ -747,7 +759,7 @@ CaseConfig read_case_file(const std::filesystem::path& path) {
   const toml::value root = parse_file(path, file);
   const TableReader top(Field{root, "", file, false},
                         {"case", "time", "domain", "physics", "materials", "particles", "output",
-                         "decomposition", "walls"});
+                         "decomposition", "walls", "discharge"});
   CaseConfig c;
   c.source_path = file;
   c.name = top.table("case", {"name"}).get("name", Text{});
@@ -781,6 +793,9 @@ CaseConfig read_case_file(const std::filesystem::path& path) {
           top.optional_table("decomposition", {"mode", "axis", "grid", "threshold_percent",
                                                "check_interval_steps", "cost", "reproducible"}))
     c.decomposition = read_decomposition(*decomposition, c);
+  if (const auto discharge = top.optional_table(
+          "discharge", {"plane_z", "orifice_side", "interval", "packing_fraction"}))
+    c.discharge = read_discharge(*discharge, c);
   c.walls = read_walls(top);
   check_time_step(time, c);
   return c;

@@ -22,9 +22,11 @@ namespace grainflow {
 /// compare with theirs. equivalent_circle_diameter_m(s), the circle of the same area (about
 /// 1.128 s), is the other common choice; for a 40 mm orifice and 2.15 mm grains it predicts
 /// about 39 % more (0.98 against 0.71 kg/s at rho_b = 1500 kg/m^3), so say which is used.
+inline constexpr double kBeverlooC = 0.58;  ///< Mankoc et al. 2007
+inline constexpr double kBeverlooK = 1.5;   ///< Mankoc et al. 2007
 double beverloo_rate_kg_per_s(double bulk_density_kg_m3, double gravity_m_s2,
                               double orifice_diameter_m, double particle_diameter_m,
-                              double C = 0.58, double k = 1.5);
+                              double C = kBeverlooC, double k = kBeverlooK);
 
 /// Hydraulic diameter 4A/P of a square orifice of side `side_m`: the side itself (the default D0).
 double hydraulic_diameter_m(double side_m);

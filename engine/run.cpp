@@ -4,9 +4,11 @@
 #include <fstream>
 #include <iomanip>
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include "engine/diagnostics.hpp"
+#include "engine/discharge.hpp"
 #include "engine/errors.hpp"
 #include "engine/particle_generator.hpp"
 #include "engine/progress_log.hpp"
@@ -78,6 +80,12 @@ RunSummary run_case(const CaseConfig& config, MPI_Comm comm,
   DiagnosticsCsv diagnostics(output_dir / "diagnostics.csv", config.output.diagnostics_interval_s);
   sim.add_observer(progress);
   sim.add_observer(diagnostics);
+  std::optional<DischargeMonitor> discharge;
+  if (config.discharge) {
+    discharge.emplace(output_dir / "discharge.csv", config.discharge->plane_z_m,
+                      config.discharge->interval_s);
+    sim.add_observer(*discharge);
+  }
   for (Observer* o : observers) sim.add_observer(*o);
 
   RunSummary s;
@@ -96,6 +104,18 @@ RunSummary run_case(const CaseConfig& config, MPI_Comm comm,
   s.kinetic_energy_final_j = sim.kinetic_energy_j();
   s.imbalance_final = sim.final_imbalance();
   s.rebalances = sim.rebalances();
+  if (discharge) {
+    const DischargeConfig& d = *config.discharge;
+    s.has_discharge = true;
+    s.discharged_mass_kg = discharge->discharged_mass_kg();
+    s.discharge_rate_kg_per_s = discharge->steady_rate_kg_per_s();
+    s.beverloo_orifice_diameter_m = hydraulic_diameter_m(d.orifice_side_m);
+    const double mean_diameter_m =
+        0.5 * (config.particles.diameter_min_m + config.particles.diameter_max_m);
+    s.beverloo_rate_kg_per_s = beverloo_rate_kg_per_s(
+        d.packing_fraction * config.particle_material.density_kg_m3, config.gravity.norm(),
+        s.beverloo_orifice_diameter_m, mean_diameter_m);
+  }
   return s;
 }
 
@@ -115,8 +135,13 @@ void write_summary_json(const RunSummary& s, const std::filesystem::path& file) 
       << "  \"particle_steps_per_second\": " << s.particle_steps_per_second << ",\n"
       << "  \"kinetic_energy_final_J\": " << s.kinetic_energy_final_j << ",\n"
       << "  \"imbalance_final\": " << s.imbalance_final << ",\n"
-      << "  \"rebalances\": " << s.rebalances << "\n"
-      << "}\n";
+      << "  \"rebalances\": " << s.rebalances;
+  if (s.has_discharge)
+    out << ",\n"
+        << "  \"discharged_mass_kg\": " << s.discharged_mass_kg << ",\n"
+        << "  \"discharge_rate_kg_per_s\": " << s.discharge_rate_kg_per_s << ",\n"
+        << "  \"beverloo_rate_kg_per_s\": " << s.beverloo_rate_kg_per_s;
+  out << "\n}\n";
 }
 
 }  // namespace grainflow

@@ -28,6 +28,12 @@ struct RunSummary {
   double kinetic_energy_final_j = 0;
   double imbalance_final = 1;  ///< max / mean compute time over ranks, last load window
   std::int64_t rebalances = 0;
+  // Set only with a [discharge] table; otherwise 0 and left out of summary.json.
+  bool has_discharge = false;
+  double discharged_mass_kg = 0;           ///< mass below the orifice plane at the end
+  double discharge_rate_kg_per_s = 0;      ///< steady rate, fitted over 20-80 % of that mass
+  double beverloo_rate_kg_per_s = 0;       ///< C = 0.58, k = 1.5, D0 = the hydraulic diameter
+  double beverloo_orifice_diameter_m = 0;  ///< the D0 used: hydraulic diameter of the orifice
 };
 
 /// Checks that a case can run on `ranks` ranks: builds the initial particles, the walls and the
@@ -38,7 +44,8 @@ int default_check_ranks(const CaseConfig& config, MPI_Comm comm);
 
 /// Runs the case to its end time with the given extra observers; rank 0 logs to `log` and
 /// writes output_dir/diagnostics.csv. Throws InputError for a case that cannot start and
-/// RunError for a run that fails.
+/// RunError for a run that fails. With config.discharge, it also writes output_dir/discharge.csv
+/// and fills the discharge fields of the summary.
 RunSummary run_case(const CaseConfig& config, MPI_Comm comm,
                     const std::filesystem::path& output_dir, std::span<Observer* const> observers,
                     std::ostream& log);

@@ -7,6 +7,7 @@
 #include <mpi.h>
 
 #include "engine/case_reader.hpp"
+#include "engine/discharge.hpp"
 #include "engine/errors.hpp"
 #include "engine/run.hpp"
 
@@ -93,6 +94,12 @@ int run(const std::string& case_path, const std::filesystem::path& output_dir, M
                 << (summary.ranks == 1 ? " rank" : " ranks") << ", imbalance "
                 << summary.imbalance_final << ", " << summary.rebalances << " rebalances, "
                 << summary.particle_steps_per_second << " particle-steps/s" << std::endl;
+      if (summary.has_discharge)
+        std::cout << "discharge: " << summary.discharged_mass_kg << " kg passed, steady rate "
+                  << summary.discharge_rate_kg_per_s << " kg/s; Beverloo (C "
+                  << grainflow::kBeverlooC << ", k " << grainflow::kBeverlooK
+                  << ", D0 = hydraulic diameter " << summary.beverloo_orifice_diameter_m
+                  << " m): " << summary.beverloo_rate_kg_per_s << " kg/s" << std::endl;
     }
   });
 }

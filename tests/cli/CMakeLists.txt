@@ -37,10 +37,18 @@ add_test(NAME cli_run_stops_when_a_particle_escapes
   COMMAND ${CMAKE_COMMAND} -DGRAINFLOW=$<TARGET_FILE:grainflow> -DMODE=failure
           -DCASE=${run_cases}/escape.toml -DOUT=${CMAKE_CURRENT_BINARY_DIR}/escape
           -P ${run_driver})
+# Every particle of tiny_discharge falls through the plane: 288 spheres of density 2500 kg/m^3
+# with diameters in [1.95, 2.35] mm weigh between 288 * 2500 * pi/6 * d^3 = 2.7953e-3 kg
+# (d = 1.95 mm) and 4.8925e-3 kg (d = 2.35 mm), rounded outwards below.
+add_test(NAME cli_run_measures_discharge
+  COMMAND ${CMAKE_COMMAND} -DGRAINFLOW=$<TARGET_FILE:grainflow> -DMODE=discharge
+          -DCASE=${run_cases}/tiny_discharge.toml -DOUT=${CMAKE_CURRENT_BINARY_DIR}/tiny_discharge
+          -DMIN_MASS=2.795e-3 -DMAX_MASS=4.893e-3 -P ${run_driver})
 add_test(NAME cli_usage
   COMMAND ${CMAKE_COMMAND} -DGRAINFLOW=$<TARGET_FILE:grainflow> -DMODE=usage
           -DCASE=${run_cases}/tiny_drop.toml -P ${run_driver})
-set_tests_properties(cli_run_writes_summary cli_run_stops_when_a_particle_escapes cli_usage
+set_tests_properties(cli_run_writes_summary cli_run_measures_discharge
+                     cli_run_stops_when_a_particle_escapes cli_usage
   PROPERTIES LABELS unit TIMEOUT 120)
 # The README's main job: 4000 spheres settle in a box (kinetic energy near zero at the end).
 add_test(NAME settle_case_comes_to_rest

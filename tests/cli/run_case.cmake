@@ -1,6 +1,11 @@
 # End-to-end tests of `grainflow run` and of the command line. A CMake -P script:
 #   -DMODE=summary  -DCASE=f.toml -DOUT=dir [-DMAX_KE=J]  exit 0; summary.json has every field,
 #                   particles_final = particles_initial, and (if given) kinetic energy <= MAX_KE
+#                   and, for a case without [discharge], no discharge fields
+#   -DMODE=discharge -DCASE=f.toml -DOUT=dir -DMIN_MASS=kg -DMAX_MASS=kg  a case whose particles
+#                   all pass the discharge plane: discharge.csv with its header, its last row
+#                   all below; summary.json's discharged mass in [MIN_MASS, MAX_MASS], a steady
+#                   rate > 0, Beverloo's rate, and the closing discharge line
 #   -DMODE=failure  -DCASE=f.toml -DOUT=dir               exit 1, the message names step and particle
 #   -DMODE=usage                                          --help/--version exit 0, misuse exits 2
 #   -DMODE=mpi_bad  -DCASE=bad.toml -DMPIEXEC=cmd;args    check under mpirun: exit 2, one message
@@ -51,11 +56,60 @@ if(MODE STREQUAL "summary")
   if(NOT steps GREATER 0 OR NOT ranks EQUAL 1)
     message(FATAL_ERROR "unexpected steps ${steps} or ranks ${ranks}")
   endif()
+  file(READ "${CASE}" case_text)
+  if(NOT case_text MATCHES "\n\\[discharge\\]")
+    string(JSON ignored ERROR_VARIABLE absent GET "${json}" discharged_mass_kg)
+    if(NOT absent)
+      message(FATAL_ERROR "summary.json has discharge fields without [discharge]:\n${json}")
+    endif()
+  endif()
   if(DEFINED MAX_KE AND kinetic_energy_final_J GREATER MAX_KE)
     message(FATAL_ERROR "not at rest: kinetic energy ${kinetic_energy_final_J} J > ${MAX_KE} J")
   endif()
   message(STATUS "${particles_final} particles, ${steps} steps, KE ${kinetic_energy_final_J} J, "
                  "${particle_steps_per_second} particle-steps/s")
+elseif(MODE STREQUAL "discharge")
+  file(REMOVE_RECURSE "${OUT}")
+  run_grainflow(r run "${CASE}" --output "${OUT}")
+  require_code(r 0 "grainflow run ${CASE}")
+  require_contains("${r_out}" "kg/s; Beverloo (C 0.58, k 1.5, D0 = hydraulic diameter "
+                   "the closing discharge line")
+  file(READ "${OUT}/summary.json" json)
+  foreach(key particles_initial discharged_mass_kg discharge_rate_kg_per_s beverloo_rate_kg_per_s)
+    string(JSON value ERROR_VARIABLE missing GET "${json}" ${key})
+    if(missing)
+      message(FATAL_ERROR "summary.json lacks ${key}:\n${json}")
+    endif()
+    set(${key} "${value}")
+  endforeach()
+  if(discharged_mass_kg LESS MIN_MASS OR discharged_mass_kg GREATER MAX_MASS)
+    message(FATAL_ERROR "discharged mass ${discharged_mass_kg} kg outside [${MIN_MASS}, "
+                        "${MAX_MASS}] kg, the mass of all particles")
+  endif()
+  if(NOT discharge_rate_kg_per_s GREATER 0 OR NOT beverloo_rate_kg_per_s GREATER 0)
+    message(FATAL_ERROR "rates: steady ${discharge_rate_kg_per_s} kg/s, Beverloo "
+                        "${beverloo_rate_kg_per_s} kg/s, expected both > 0")
+  endif()
+  file(STRINGS "${OUT}/discharge.csv" rows)
+  list(LENGTH rows n_rows)
+  list(GET rows 0 header)
+  set(columns "time_s,step,particles_above,particles_below,mass_below_kg,total_particles,"
+              "upward_crossings,particles_crossed")
+  string(CONCAT columns ${columns})
+  if(NOT header STREQUAL columns OR n_rows LESS 3)
+    message(FATAL_ERROR "discharge.csv: header '${header}', ${n_rows} lines")
+  endif()
+  list(GET rows -1 last)
+  string(REPLACE "," ";" last "${last}")
+  list(GET last 2 above)
+  list(GET last 3 below)
+  list(GET last 5 total)
+  if(NOT above EQUAL 0 OR NOT below EQUAL particles_initial OR NOT total EQUAL particles_initial)
+    message(FATAL_ERROR "last discharge.csv row: ${above} above, ${below} below, ${total} in "
+                        "all; expected all ${particles_initial} below")
+  endif()
+  message(STATUS "${discharged_mass_kg} kg passed, steady ${discharge_rate_kg_per_s} kg/s, "
+                 "Beverloo ${beverloo_rate_kg_per_s} kg/s, ${n_rows} discharge.csv lines")
 elseif(MODE STREQUAL "failure")
   run_grainflow(r run "${CASE}" --output "${OUT}")
   require_code(r 1 "grainflow run ${CASE}")

@@ -71,6 +71,12 @@ layers = 6
 progress_interval = 0.05
 diagnostics_interval = 0.01
 
+[discharge]
+plane_z = 0.1
+orifice_side = 0.04
+interval = 0.005
+packing_fraction = 0.62
+
 [decomposition]
 mode = "static"
 grid = [2, 3, 1]
@@ -183,6 +189,12 @@ TEST_F(CaseReaderTest, GoodCaseParsesToTheRightValues) {
   EXPECT_EQ(c.decomposition.check_interval_steps, 50);
   EXPECT_EQ(c.decomposition.cost, LoadCost::kContacts);
   EXPECT_TRUE(c.decomposition.reproducible);
+
+  ASSERT_TRUE(c.discharge.has_value());
+  EXPECT_DOUBLE_EQ(c.discharge->plane_z_m, 0.1);
+  EXPECT_DOUBLE_EQ(c.discharge->orifice_side_m, 0.04);
+  EXPECT_DOUBLE_EQ(c.discharge->interval_s, 0.005);
+  EXPECT_DOUBLE_EQ(c.discharge->packing_fraction, 0.62);
 
   ASSERT_EQ(c.walls.size(), 1u + 5u);  // the floor, and the bin's five closed faces
   EXPECT_EQ(c.walls[0].name, "floor");
@@ -300,6 +312,29 @@ TEST_F(CaseReaderTest, DecompositionMustBeATable) {
   const std::string text = "decomposition = 4\n" + with_decomposition("");
   const fs::path path = write(text);
   EXPECT_EQ(error_of(path), path.string() + ":1: decomposition: expected a table, got an integer");
+}
+
+/// kGoodCase without its [discharge] table, with `table` in its place.
+std::string with_discharge(const std::string& table) {
+  const std::size_t begin = kGoodCase.find("[discharge]");
+  const std::size_t end = kGoodCase.find("[decomposition]");
+  return kGoodCase.substr(0, begin) + table + kGoodCase.substr(end);
+}
+
+TEST_F(CaseReaderTest, NoDischargeTableMeansNoMeasurement) {
+  EXPECT_FALSE(read_case_file(write(with_discharge(""))).discharge.has_value());
+}
+
+TEST_F(CaseReaderTest, DischargeOptionalKeysTakeTheirDefaults) {
+  const std::string table = "[discharge]\nplane_z = 0.1\norifice_side = 0.04\n\n";
+  const CaseConfig c = read_case_file(write(with_discharge(table)));
+  ASSERT_TRUE(c.discharge.has_value());
+  EXPECT_DOUBLE_EQ(c.discharge->interval_s, 0.01);  // = output.diagnostics_interval
+  EXPECT_DOUBLE_EQ(c.discharge->packing_fraction, 0.6);
+  // Without diagnostics_interval, both fall back to the progress cadence.
+  const CaseConfig p =
+      read_case_file(write(replaced(with_discharge(table), "diagnostics_interval = 0.01\n", "")));
+  EXPECT_DOUBLE_EQ(p.discharge->interval_s, 0.05);
 }
 
 TEST_F(CaseReaderTest, NoWallsIsAValidCase) {
@@ -536,6 +571,31 @@ const BadInput kBadInputs[] = {
      "output.progress_interval", "progress_interval", "> 0 (s)"},
     {"negative_diagnostics_interval", "diagnostics_interval = 0.01", "diagnostics_interval = -0.01",
      "output.diagnostics_interval", "diagnostics_interval", "expected a number > 0 (s), got -0.01"},
+    // Discharge.
+    {"discharge_missing_plane", "plane_z = 0.1\n", "", "discharge.plane_z", "[discharge]",
+     "missing required key, expected a number in (-0.001, 0.3) (m); the table discharge begins "
+     "on this line"},
+    {"discharge_missing_orifice", "orifice_side = 0.04\n", "", "discharge.orifice_side",
+     "[discharge]", "missing required key, expected a number > 0 (m)"},
+    {"discharge_plane_at_domain_top", "plane_z = 0.1", "plane_z = 0.30", "discharge.plane_z",
+     "plane_z", "expected a number in (-0.001, 0.3) (m), got 0.3"},
+    {"discharge_plane_below_domain", "plane_z = 0.1", "plane_z = -0.01", "discharge.plane_z",
+     "plane_z", "got -0.01"},
+    {"discharge_negative_orifice", "orifice_side = 0.04", "orifice_side = -0.04",
+     "discharge.orifice_side", "orifice_side", "expected a number > 0 (m), got -0.04"},
+    {"discharge_zero_orifice", "orifice_side = 0.04", "orifice_side = 0", "discharge.orifice_side",
+     "orifice_side", "expected a number > 0 (m), got 0"},
+    {"discharge_negative_interval", "interval = 0.005", "interval = -0.005", "discharge.interval",
+     "interval = -0.005", "expected a number > 0 (s), got -0.005"},
+    {"discharge_packing_fraction_one", "packing_fraction = 0.62", "packing_fraction = 1",
+     "discharge.packing_fraction", "packing_fraction", "expected a number in (0, 1), got 1"},
+    {"discharge_packing_fraction_zero", "packing_fraction = 0.62", "packing_fraction = 0",
+     "discharge.packing_fraction", "packing_fraction", "expected a number in (0, 1), got 0"},
+    {"discharge_orifice_not_a_number", "orifice_side = 0.04", "orifice_side = \"40 mm\"",
+     "discharge.orifice_side", "orifice_side", "got a string"},
+    {"unknown_discharge_key", "packing_fraction = 0.62", "packing_fraction = 0.62\nrate = 1",
+     "discharge.rate", "rate = 1",
+     "unknown key (allowed in discharge: plane_z, orifice_side, interval, packing_fraction)"},
     // Decomposition.
     {"unknown_decomposition_key", "reproducible = true", "reproducible = true\nplanes = 3",
      "decomposition.planes", "planes",
