@@ -8,6 +8,7 @@
 #include <utility>
 #include <vector>
 
+#include "engine/csv_row.hpp"
 #include "engine/errors.hpp"
 
 namespace grainflow {
@@ -15,18 +16,6 @@ namespace grainflow {
 namespace {
 
 constexpr std::array<char, 3> kAxisNames{'x', 'y', 'z'};
-
-// Nine significant digits: timings and plane positions survive the round trip for the plots.
-void append(std::string& row, double value) {
-  std::array<char, 32> text{};
-  std::snprintf(text.data(), text.size(), ",%.9g", value);
-  row += text.data();
-}
-
-void append(std::string& row, std::int64_t value) {
-  row += ',';
-  row += std::to_string(value);
-}
 
 }  // namespace
 
@@ -112,21 +101,21 @@ void DiagnosticsCsv::sample(const SimulationView& v) {
     compute[r] = all_times[2 * r];
   }
   std::string row = std::to_string(v.step);
-  append(row, v.time_s);
-  append(row, particles);
-  append(row, contacts);
-  append(row, imbalance_of(compute));
-  append(row, v.rebalances);
+  csv::append(row, v.time_s);
+  csv::append(row, particles);
+  csv::append(row, contacts);
+  csv::append(row, imbalance_of(compute));
+  csv::append(row, v.rebalances);
   const auto& grid = v.decomposition.grid();
   for (int axis = 0; axis < 3; ++axis) {
     const auto planes = v.decomposition.planes(axis);
-    for (int k = 1; k < grid[axis]; ++k) append(row, planes[k]);
+    for (int k = 1; k < grid[axis]; ++k) csv::append(row, planes[k]);
   }
   for (int r = 0; r < ranks; ++r) {
-    append(row, all_counts[2 * r]);
-    append(row, all_counts[2 * r + 1]);
-    append(row, all_times[2 * r]);
-    append(row, all_times[2 * r + 1]);
+    csv::append(row, all_counts[2 * r]);
+    csv::append(row, all_counts[2 * r + 1]);
+    csv::append(row, all_times[2 * r]);
+    csv::append(row, all_times[2 * r + 1]);
   }
   // Flushed row by row: a run that is killed keeps what it sampled.
   out_ << row << '\n' << std::flush;

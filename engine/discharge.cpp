@@ -7,6 +7,7 @@
 #include <string>
 #include <utility>
 
+#include "engine/csv_row.hpp"
 #include "engine/errors.hpp"
 
 namespace grainflow {
@@ -29,18 +30,6 @@ std::vector<std::uint64_t> all_gather_ids(const std::vector<std::uint64_t>& mine
   MPI_Allgatherv(mine.data(), count, MPI_UINT64_T, all.data(), counts.data(), offsets.data(),
                  MPI_UINT64_T, comm);
   return all;
-}
-
-// Nine significant digits, as diagnostics.csv: masses and times survive the round trip.
-void append(std::string& row, double value) {
-  std::array<char, 32> text{};
-  std::snprintf(text.data(), text.size(), ",%.9g", value);
-  row += text.data();
-}
-
-void append(std::string& row, std::int64_t value) {
-  row += ',';
-  row += std::to_string(value);
 }
 
 }  // namespace
@@ -151,13 +140,13 @@ void DischargeMonitor::sample(const SimulationView& v) {
     std::snprintf(text.data(), text.size(), "%.9g", s.time_s);
     row = text.data();
   }
-  append(row, s.step);
-  append(row, s.particles_above);
-  append(row, s.particles_below);
-  append(row, s.mass_below_kg);
-  append(row, s.particles_above + s.particles_below);
-  append(row, s.upward_crossings);
-  append(row, s.particles_crossed);
+  csv::append(row, s.step);
+  csv::append(row, s.particles_above);
+  csv::append(row, s.particles_below);
+  csv::append(row, s.mass_below_kg);
+  csv::append(row, s.particles_above + s.particles_below);
+  csv::append(row, s.upward_crossings);
+  csv::append(row, s.particles_crossed);
   // Flushed row by row: a run that is killed keeps what it sampled.
   out_ << row << '\n' << std::flush;
 }
