@@ -25,11 +25,10 @@ if(BACKEND STREQUAL "X")
       "(.ci/install_deps.sh), then re-run cmake.")
   endif()
   # -a picks a free display number; 24-bit visual for the OpenGL context.
-  set(launcher ${XVFB_RUN} -a -s "-screen 0 1280x1024x24")
+  # -noreset: by default the server resets when its last client disconnects, and a rank that
+  # connects during that reset is refused ("bad X server connection").
+  set(launcher ${XVFB_RUN} -a -s "-screen 0 1280x1024x24 -noreset")
 endif()
-
-file(REMOVE_RECURSE "${OUT_DIR}")
-file(MAKE_DIRECTORY "${OUT_DIR}")
 
 math(EXPR last_step "${STEPS} - 1")
 string(LENGTH "${last_step}" digits)
@@ -37,6 +36,8 @@ math(EXPR pad "4 - ${digits}")
 string(REPEAT "0" ${pad} zeros)
 set(image "${OUT_DIR}/smoke_${zeros}${last_step}.png")
 
+file(REMOVE_RECURSE "${OUT_DIR}")
+file(MAKE_DIRECTORY "${OUT_DIR}")
 string(TIMESTAMP started "%s")
 execute_process(
   COMMAND ${launcher} ${mpiexec} -np ${NP} "${SMOKE_EXE}" "${SCRIPT}" "${OUT_DIR}" ${STEPS} ${POINTS}
