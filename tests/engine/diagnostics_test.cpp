@@ -14,28 +14,15 @@
 #include <vector>
 
 #include "engine/errors.hpp"
+#include "support/csv_file.hpp"
 #include "support/test_case.hpp"
 
 namespace grainflow {
 namespace {
 
-using Row = std::vector<std::string>;
-
-std::vector<Row> read_csv(const std::filesystem::path& file) {
-  std::ifstream in(file);
-  std::vector<Row> rows;
-  for (std::string line; std::getline(in, line);) {
-    Row row;
-    std::stringstream fields(line);
-    for (std::string field; std::getline(fields, field, ',');) row.push_back(field);
-    rows.push_back(row);
-  }
-  return rows;
-}
-
-std::filesystem::path temp_file(const std::string& name) {
-  return std::filesystem::path(::testing::TempDir()) / name;
-}
+using Row = testing::CsvRow;
+using testing::read_csv;
+using testing::temp_file;
 
 /// Three particles, fixed contact counts, and a decomposition of the test box with `grid`.
 struct Fixture {
