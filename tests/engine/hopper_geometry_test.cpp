@@ -20,6 +20,7 @@
 #include "engine/errors.hpp"
 #include "engine/stl_reader.hpp"
 #include "engine/walls.hpp"
+#include "support/case_text.hpp"
 
 namespace grainflow {
 namespace {
@@ -281,53 +282,9 @@ class HopperCaseTest : public ::testing::Test {
   void TearDown() override { fs::remove_all(dir_); }
   std::string write(const std::string& walls) const {
     const fs::path p = dir_ / "h.toml";
-    std::ofstream(p) << R"([case]
-name = "hopper"
-
-[time]
-step = 3.0e-5
-end = 0.1
-integrator = "velocity_verlet"
-
-[domain]
-min = [-0.08, -0.08, -0.005]
-max = [0.08, 0.08, 0.34]
-
-[physics]
-gravity = [0.0, 0.0, -9.81]
-
-[materials.particle]
-youngs_modulus = 1.0e6
-poisson_ratio = 0.3
-density = 2500.0
-restitution = 0.5
-friction = 0.4
-
-[materials.wall]
-youngs_modulus = 1.0e6
-poisson_ratio = 0.3
-density = 2500.0
-restitution = 0.5
-friction = 0.4
-
-[particles]
-count = 10
-diameter_min = 1.95e-3
-diameter_max = 2.35e-3
-region_min = [-0.04, -0.04, 0.2]
-region_max = [0.04, 0.04, 0.3]
-lattice_spacing = 2.5e-3
-jitter = 0.07e-3
-seed = 1
-layers = 1
-
-[output]
-progress_interval = 0.05
-
-[[walls]]
-name = "hopper"
-type = "hopper"
-)" << walls;
+    std::ofstream(p) << testing::reference_box_case_text("hopper")
+                     << "[[walls]]\nname = \"hopper\"\ntype = \"hopper\"\n"
+                     << walls;
     return p.string();
   }
   fs::path dir_;

@@ -16,6 +16,7 @@
 
 #include "engine/case_reader.hpp"
 #include "engine/errors.hpp"
+#include "support/case_text.hpp"
 
 namespace grainflow {
 namespace {
@@ -236,50 +237,7 @@ TEST(ReferenceHopperStl, HasTheStatedDimensionsAndArea) {
 // ---- The case file's `type = "stl"` wall. ----
 
 std::string case_text(const std::string& walls) {
-  return R"([case]
-name = "stl"
-
-[time]
-step = 3.0e-5
-end = 0.1
-integrator = "velocity_verlet"
-
-[domain]
-min = [-0.08, -0.08, -0.005]
-max = [0.08, 0.08, 0.34]
-
-[physics]
-gravity = [0.0, 0.0, -9.81]
-
-[materials.particle]
-youngs_modulus = 1.0e6
-poisson_ratio = 0.3
-density = 2500.0
-restitution = 0.5
-friction = 0.4
-
-[materials.wall]
-youngs_modulus = 1.0e6
-poisson_ratio = 0.3
-density = 2500.0
-restitution = 0.5
-friction = 0.4
-
-[particles]
-count = 10
-diameter_min = 1.95e-3
-diameter_max = 2.35e-3
-region_min = [-0.04, -0.04, 0.2]
-region_max = [0.04, 0.04, 0.3]
-lattice_spacing = 2.5e-3
-jitter = 0.07e-3
-seed = 1
-layers = 1
-
-[output]
-progress_interval = 0.05
-
-)" + walls;
+  return testing::reference_box_case_text("stl") + walls;
 }
 
 TEST_F(StlTest, CaseWallReadsAFileRelativeToTheCaseFile) {
