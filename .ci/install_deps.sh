@@ -3,7 +3,7 @@
 set -euo pipefail
 packages=(
   # toolchain
-  g++ cmake make git pkg-config
+  g++ cmake make git pkg-config python3
   # engine
   libopenmpi-dev openmpi-bin libeigen3-dev libhdf5-openmpi-dev libtoml11-dev libcli11-dev
   # tests

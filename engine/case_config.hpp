@@ -28,8 +28,14 @@ struct WallConfig {
   std::optional<double> remove_at_s;
 };
 
-/// Particles generated on a jittered cubic lattice inside a box, lowest sites first.
+/// Where the initial particles come from: a jittered cubic lattice inside a box (lowest sites
+/// first), a LAMMPS data file, or the peers' gen_init.py lattice in the reference hopper.
+enum class ParticleSource { kLattice, kFile, kReferenceHopper };
+
+/// The initial particles. Region, lattice, jitter, velocity and seed are the lattice's only.
 struct ParticleSourceConfig {
+  ParticleSource source = ParticleSource::kLattice;
+  std::string data_file;  ///< resolved path, for ParticleSource::kFile
   std::int64_t count = 0;
   double diameter_min_m = 0;
   double diameter_max_m = 0;
@@ -39,13 +45,25 @@ struct ParticleSourceConfig {
   double jitter_m = 0;
   Vec3 initial_velocity = Vec3::Zero();
   std::uint64_t seed = 0;
-  int layers = 1;  ///< layers by initial height, for colouring
+  int layers = 1;  ///< layers by initial height (by settled height with filling), for colouring
+};
+
+/// Filling by simulation: the gate stays closed until the bed has settled, then layers are
+/// assigned by height, the filled state is saved, and the gate opens.
+struct FillingConfig {
+  double settled_kinetic_energy_j = 0;  ///< settled once the total KE is below and falling
+  double check_interval_s = 0;          ///< simulated seconds between KE checks
+  double max_time_s = 0;                ///< not settled by then: the run stops with an error
+  std::string gate;                     ///< wall name (or prefix of name.*) removed when settled
+  double open_delay_s = 0;              ///< from settling to the gate's opening
+  double discharge_time_s = 0;          ///< from the gate's opening to the end of the run
 };
 
 /// Output cadences.
 struct OutputConfig {
-  double progress_interval_s = 0;     ///< simulated seconds between progress lines
-  double diagnostics_interval_s = 0;  ///< simulated seconds between diagnostics.csv rows
+  double progress_interval_s = 0;               ///< simulated seconds between progress lines
+  double diagnostics_interval_s = 0;            ///< simulated seconds between diagnostics.csv rows
+  std::optional<double> checkpoint_interval_s;  ///< simulated s between checkpoint.h5 writes
 };
 
 /// Static planes, or planes moved when the measured load is out of balance.
@@ -78,7 +96,7 @@ struct CaseConfig {
   std::string name;
 
   double time_step_s = 0;
-  double end_time_s = 0;
+  double end_time_s = 0;  ///< with filling: the latest possible end, max_time + delay + discharge
   IntegratorKind integrator = IntegratorKind::kGear5;
   bool allow_large_time_step = false;  ///< accept dt above the Rayleigh bound
 
@@ -94,6 +112,7 @@ struct CaseConfig {
   OutputConfig output;
   DecompositionConfig decomposition;
   std::optional<DischargeConfig> discharge;  ///< absent: no discharge measurement
+  std::optional<FillingConfig> filling;      ///< absent: time.end and fixed gate times
 };
 
 }  // namespace grainflow

@@ -20,6 +20,7 @@
 #include "engine/errors.hpp"
 #include "engine/hopper_geometry.hpp"
 #include "engine/material.hpp"
+#include "engine/reference_lattice.hpp"
 #include "engine/stl_reader.hpp"
 
 namespace grainflow {
@@ -375,13 +376,20 @@ void require_inside(const Vec3& p, const Vec3& lo, const Vec3& hi, const Field& 
 
 // ---- Sections. ----
 
-void read_time(const TableReader& t, CaseConfig& c) {
+// With [filling] the end depends on when the bed settles, so time.end would be a second,
+// contradicting answer; end_time_s is set from the [filling] table instead.
+void read_time(const TableReader& t, CaseConfig& c, bool filling) {
   c.time_step_s = t.get("step", Number{kPositive, "s"});
-  c.end_time_s = t.get("end", Number{kPositive, "s"});
+  if (filling && t.find("end"))
+    t.field("end").fail(
+        "not used with a [filling] table: the run ends filling.discharge_time after the gate "
+        "opens; remove time.end");
+  c.end_time_s = filling ? kInf : t.get("end", Number{kPositive, "s"});
   c.integrator = t.get("integrator", Text{{"gear5", "velocity_verlet"}}) == "gear5"
                      ? IntegratorKind::kGear5
                      : IntegratorKind::kVelocityVerlet;
   c.allow_large_time_step = t.get_optional("allow_large_step", Boolean{}).value_or(false);
+  if (filling) return;
   if (c.time_step_s > c.end_time_s)
     t.field("step").expected("a step <= time.end = " + num(c.end_time_s), num(c.time_step_s));
   // The step counter is a 64-bit integer; far below its range, a run would never end anyway.
@@ -403,15 +411,37 @@ MaterialConfig read_material(const TableReader& t) {
   return m;
 }
 
-ParticleSourceConfig read_particles(const TableReader& t, const CaseConfig& c) {
-  ParticleSourceConfig p;
-  p.count = t.get("count", Integer{1});
-  p.diameter_min_m = t.get("diameter_min", Number{kPositive, "m"});
-  p.diameter_max_m = t.get("diameter_max", Number{kPositive, "m"});
-  if (p.diameter_max_m < p.diameter_min_m)
-    t.field("diameter_max")
-        .expected("a diameter >= particles.diameter_min = " + num(p.diameter_min_m),
-                  num(p.diameter_max_m));
+// The keys of the lattice source, which the other sources replace.
+const std::vector<std::string> kLatticeKeys = {"region_min", "region_max",       "lattice_spacing",
+                                               "jitter",     "initial_velocity", "seed"};
+
+void refuse_lattice_keys(const TableReader& t, const std::string& source) {
+  for (const std::string& key : kLatticeKeys)
+    if (t.find(key))
+      t.field(key).fail("not used with particles.source = \"" + source +
+                        "\" (it gives every position); remove it");
+}
+
+// A data file is found relative to the case file, like an STL mesh.
+void read_particle_file(const TableReader& t, ParticleSourceConfig& p) {
+  refuse_lattice_keys(t, "file");
+  const std::string file = t.get("file", Text{});
+  p.data_file =
+      (std::filesystem::path(t.field("file").file).parent_path() / file).lexically_normal();
+}
+
+// gen_init.py draws its own diameters; the case states them so the time step is checked.
+void read_reference_hopper(const TableReader& t, ParticleSourceConfig& p) {
+  refuse_lattice_keys(t, "reference_hopper");
+  if (p.diameter_min_m != kReferenceDiameterMin || p.diameter_max_m != kReferenceDiameterMax)
+    t.field("diameter_min")
+        .fail("expected diameter_min = " + num(kReferenceDiameterMin) +
+              " and diameter_max = " + num(kReferenceDiameterMax) +
+              " m with particles.source = \"reference_hopper\" (gen_init.py's), got " +
+              num(p.diameter_min_m) + " and " + num(p.diameter_max_m));
+}
+
+void read_lattice(const TableReader& t, const CaseConfig& c, ParticleSourceConfig& p) {
   p.region_min = t.get("region_min", Point{kAnyNumber, "m"});
   p.region_max = t.get("region_max", Point{kAnyNumber, "m"});
   require_ordered(p.region_min, p.region_max, "particles.region_min", t.field("region_max"));
@@ -430,6 +460,30 @@ ParticleSourceConfig read_particles(const TableReader& t, const CaseConfig& c) {
   p.initial_velocity =
       t.get_optional("initial_velocity", Point{kAnyNumber, "m/s"}).value_or(Vec3::Zero());
   p.seed = static_cast<std::uint64_t>(t.get("seed", Integer{0}));
+}
+
+ParticleSourceConfig read_particles(const TableReader& t, const CaseConfig& c) {
+  ParticleSourceConfig p;
+  p.count = t.get("count", Integer{1});
+  p.diameter_min_m = t.get("diameter_min", Number{kPositive, "m"});
+  p.diameter_max_m = t.get("diameter_max", Number{kPositive, "m"});
+  if (p.diameter_max_m < p.diameter_min_m)
+    t.field("diameter_max")
+        .expected("a diameter >= particles.diameter_min = " + num(p.diameter_min_m),
+                  num(p.diameter_max_m));
+  const std::string source =
+      t.get_optional("source", Text{{"lattice", "file", "reference_hopper"}}).value_or("lattice");
+  if (source != "file" && t.find("file"))
+    t.field("file").fail("expected particles.source = \"file\" with a particles.file");
+  if (source == "file") {
+    p.source = ParticleSource::kFile;
+    read_particle_file(t, p);
+  } else if (source == "reference_hopper") {
+    p.source = ParticleSource::kReferenceHopper;
+    read_reference_hopper(t, p);
+  } else {
+    read_lattice(t, c, p);
+  }
   p.layers = static_cast<int>(t.get("layers", Integer{1, std::numeric_limits<int>::max()}));
   return p;
 }
@@ -459,7 +513,7 @@ const std::vector<std::pair<std::string, std::vector<std::string>>> kWallTypes =
     {"stl", {"name", "type", "file", "scale", "remove_at"}},
     {"hopper",
      {"name", "type", "orifice", "orifice_z", "section", "funnel_angle", "top", "lid", "box_min",
-      "box_max", "gate_remove_at", "open_box_faces"}},
+      "box_max", "gate", "gate_remove_at", "open_box_faces"}},
 };
 
 void read_polygon_wall(const TableReader& t, const std::string& name,
@@ -537,7 +591,12 @@ void read_hopper_wall(const TableReader& t, const Field& f, const std::string& n
           num(a) + "] about the hopper's axis x = y = 0) strictly inside the box, but the box's " +
           kAxisNames[axis] + " is [" + num(h.box_min[axis]) + ", " + num(h.box_max[axis]) + "]");
   }
+  // A gate either vanishes at a fixed time or, with gate = true alone, when [filling] says.
   h.gate_remove_at_s = t.get_optional("gate_remove_at", Number{kNonNegative, "s"});
+  const std::optional<bool> gate = t.get_optional("gate", Boolean{});
+  if (gate == false && h.gate_remove_at_s)
+    t.field("gate").fail("gate = false contradicts " + f.key + ".gate_remove_at; remove one");
+  h.gate = gate.value_or(h.gate_remove_at_s.has_value());
   h.open_box_faces =
       t.get_optional("open_box_faces", ChoiceList{kBoxFaces}).value_or(std::vector<std::string>{});
   std::vector<WallConfig> faces = hopper_walls(h);
@@ -655,6 +714,40 @@ DischargeConfig read_discharge(const TableReader& t, const CaseConfig& c) {
   return d;
 }
 
+/// The [filling] table; the gate is checked against the walls once they are read.
+FillingConfig read_filling(const TableReader& t) {
+  FillingConfig f;
+  f.settled_kinetic_energy_j = t.get("settled_kinetic_energy", Number{kPositive, "J"});
+  f.check_interval_s = t.get_optional("check_interval", Number{kPositive, "s"}).value_or(0.01);
+  f.max_time_s = t.get("max_time", Number{kPositive, "s"});
+  if (f.check_interval_s > f.max_time_s)
+    t.field("check_interval")
+        .expected("an interval <= filling.max_time = " + num(f.max_time_s) + " s",
+                  num(f.check_interval_s));
+  f.gate = t.get("gate", Text{});
+  f.open_delay_s = t.get_optional("open_delay", Number{kNonNegative, "s"}).value_or(0.0);
+  f.discharge_time_s = t.get("discharge_time", Number{kPositive, "s"});
+  return f;
+}
+
+// The gate names walls (NAME or the faces NAME.*) that have no time of their own: it opens
+// when the bed has settled, and a remove_at would be a second, contradicting answer.
+void check_gate(const TableReader& t, const CaseConfig& c) {
+  const std::string& gate = c.filling->gate;
+  int found = 0;
+  for (const WallConfig& w : c.walls) {
+    if (w.name != gate && !w.name.starts_with(gate + ".")) continue;
+    ++found;
+    if (w.remove_at_s)
+      t.field("gate").fail("wall \"" + w.name +
+                           "\" has remove_at; a gate opened by filling must not (it opens "
+                           "filling.open_delay after the bed has settled)");
+  }
+  if (found == 0)
+    t.field("gate").fail("expected the name of a wall in [[walls]], got \"" + gate +
+                         "\", which names none");
+}
+
 /// Refuses a time step above the Rayleigh bound of the smallest particle, unless allowed.
 void check_time_step(const TableReader& time, const CaseConfig& c) {
   const double rayleigh_s = rayleigh_time_s(c.particles.diameter_min_m / 2, c.particle_material);
@@ -759,13 +852,16 @@ CaseConfig read_case_file(const std::filesystem::path& path) {
   const toml::value root = parse_file(path, file);
   const TableReader top(Field{root, "", file, false},
                         {"case", "time", "domain", "physics", "materials", "particles", "output",
-                         "decomposition", "walls", "discharge"});
+                         "decomposition", "walls", "discharge", "filling"});
   CaseConfig c;
   c.source_path = file;
   c.name = top.table("case", {"name"}).get("name", Text{});
 
+  const std::optional<TableReader> filling =
+      top.optional_table("filling", {"settled_kinetic_energy", "check_interval", "max_time", "gate",
+                                     "open_delay", "discharge_time"});
   const TableReader time = top.table("time", {"step", "end", "integrator", "allow_large_step"});
-  read_time(time, c);
+  read_time(time, c, filling.has_value());
 
   const TableReader domain = top.table("domain", {"min", "max"});
   c.domain_min = domain.get("min", Point{kAnyNumber, "m"});
@@ -780,15 +876,19 @@ CaseConfig read_case_file(const std::filesystem::path& path) {
   c.particle_material = read_material(materials.table("particle", material_keys));
   c.wall_material = read_material(materials.table("wall", material_keys));
 
-  c.particles = read_particles(
-      top.table("particles", {"count", "diameter_min", "diameter_max", "region_min", "region_max",
-                              "lattice_spacing", "jitter", "initial_velocity", "seed", "layers"}),
-      c);
-  const TableReader output = top.table("output", {"progress_interval", "diagnostics_interval"});
+  c.particles =
+      read_particles(top.table("particles", {"count", "diameter_min", "diameter_max", "source",
+                                             "file", "region_min", "region_max", "lattice_spacing",
+                                             "jitter", "initial_velocity", "seed", "layers"}),
+                     c);
+  const TableReader output =
+      top.table("output", {"progress_interval", "diagnostics_interval", "checkpoint_interval"});
   c.output.progress_interval_s = output.get("progress_interval", Number{kPositive, "s"});
   c.output.diagnostics_interval_s =
       output.get_optional("diagnostics_interval", Number{kPositive, "s"})
           .value_or(c.output.progress_interval_s);
+  c.output.checkpoint_interval_s =
+      output.get_optional("checkpoint_interval", Number{kPositive, "s"});
   if (const auto decomposition =
           top.optional_table("decomposition", {"mode", "axis", "grid", "threshold_percent",
                                                "check_interval_steps", "cost", "reproducible"}))
@@ -797,6 +897,11 @@ CaseConfig read_case_file(const std::filesystem::path& path) {
           "discharge", {"plane_z", "orifice_side", "interval", "packing_fraction"}))
     c.discharge = read_discharge(*discharge, c);
   c.walls = read_walls(top);
+  if (filling) {
+    c.filling = read_filling(*filling);
+    check_gate(*filling, c);
+    c.end_time_s = c.filling->max_time_s + c.filling->open_delay_s + c.filling->discharge_time_s;
+  }
   check_time_step(time, c);
   return c;
 }

@@ -95,7 +95,7 @@ std::vector<WallConfig> hopper_walls(const HopperConfig& h) {
     add("ceiling.-y", rectangle_xy(-a, a, lo.y(), -a, z0));
     add("ceiling.+y", rectangle_xy(-a, a, a, hi.y(), z0));
   }
-  if (h.gate_remove_at_s) {
+  if (h.gate) {
     const std::array<Vec3, 4> gate = square(0.5 * hopper_gate_side(h), z0);
     add("gate", {gate.begin(), gate.end()}, h.gate_remove_at_s);
   }

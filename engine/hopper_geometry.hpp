@@ -21,7 +21,8 @@ struct HopperConfig {
   bool lid = false;             ///< close the top of the section
   Vec3 box_min = Vec3::Zero();  ///< the collecting box; box_max.z() == orifice_z_m
   Vec3 box_max = Vec3::Zero();
-  std::optional<double> gate_remove_at_s;   ///< a gate closes the orifice until then
+  bool gate = false;                        ///< a gate closes the orifice (see below)
+  std::optional<double> gate_remove_at_s;   ///< the gate vanishes then (absent: [filling] opens it)
   std::vector<std::string> open_box_faces;  ///< among -x +x -y +y -z +z, as for a box wall
 };
 
@@ -35,7 +36,7 @@ double hopper_gate_side(const HopperConfig& h);
 /// The faces, each a convex planar polygon: funnel `NAME.funnel.S` (4 trapezoids), section
 /// `NAME.section.S` (4 rectangles), `NAME.lid` if lid, box `NAME.box.F` for the closed faces
 /// among -x +x -y +y -z, its ceiling `NAME.ceiling.S` (4 rectangles around the orifice) unless
-/// "+z" is open, and `NAME.gate` if gate_remove_at_s. S is the side -x +x -y +y. Expects
+/// "+z" is open, and `NAME.gate` if gate. S is the side -x +x -y +y. Expects
 /// dimensions the case reader accepted (orifice inside the section and the box, angle in
 /// (0, 90), top above the funnel).
 std::vector<WallConfig> hopper_walls(const HopperConfig& h);

@@ -6,6 +6,8 @@
 #include <string>
 
 #include "engine/errors.hpp"
+#include "engine/lammps_data.hpp"
+#include "engine/reference_lattice.hpp"
 
 namespace grainflow {
 
@@ -27,9 +29,7 @@ std::vector<Vec3> layer_sites(const ParticleSourceConfig& s, double z, std::mt19
   std::shuffle(sites.begin(), sites.end(), rng);
   return sites;
 }
-}  // namespace
-
-std::vector<ParticleSpec> generate_particles(const CaseConfig& config) {
+std::vector<ParticleSpec> lattice_particles(const CaseConfig& config) {
   const ParticleSourceConfig& s = config.particles;
   std::mt19937_64 rng(s.seed);
   std::uniform_real_distribution<double> diameter(s.diameter_min_m, s.diameter_max_m);
@@ -56,17 +56,75 @@ std::vector<ParticleSpec> generate_particles(const CaseConfig& config) {
                      " lattice sites at particles.lattice_spacing; enlarge particles.region_min/"
                      "region_max or lower the count");
 
-  // Layers by height, equal slices between the lowest and the highest centre.
-  double z_lo = out.front().position.z(), z_hi = z_lo;
-  for (const ParticleSpec& p : out) {
+  return out;
+}
+
+// Layers by height, equal slices between the lowest and the highest centre.
+void assign_layers(std::vector<ParticleSpec>& particles, int layers) {
+  double z_lo = particles.front().position.z(), z_hi = z_lo;
+  for (const ParticleSpec& p : particles) {
     z_lo = std::min(z_lo, p.position.z());
     z_hi = std::max(z_hi, p.position.z());
   }
-  const double slice = (z_hi - z_lo) / s.layers;
-  for (ParticleSpec& p : out)
+  const double slice = (z_hi - z_lo) / layers;
+  for (ParticleSpec& p : particles)
     p.layer =
-        slice > 0 ? std::min(s.layers - 1, static_cast<int>((p.position.z() - z_lo) / slice)) : 0;
-  return out;
+        slice > 0 ? std::min(layers - 1, static_cast<int>((p.position.z() - z_lo) / slice)) : 0;
+}
+
+// A file's particles must be the ones the case describes: its sizes set the time step check
+// and the contact grid, its density the material.
+void check_file_particles(const CaseConfig& config, const std::vector<ParticleSpec>& particles) {
+  const ParticleSourceConfig& s = config.particles;
+  const std::string file = s.data_file;
+  if (std::ssize(particles) != s.count)
+    throw InputError(config.source_path + ": particles.count = " + std::to_string(s.count) +
+                     ", but " + file + " holds " + std::to_string(particles.size()) + " atoms");
+  // The file prints diameters to 7 significant digits.
+  constexpr double kPrinted = 1e-6;
+  for (const ParticleSpec& p : particles) {
+    const double d = 2 * p.radius_m;
+    if (d < s.diameter_min_m * (1 - kPrinted) || d > s.diameter_max_m * (1 + kPrinted))
+      throw InputError(config.source_path + ": particles.diameter_min/diameter_max: atom " +
+                       std::to_string(p.id) + " of " + file + " has diameter " + std::to_string(d) +
+                       " m, outside [" + std::to_string(s.diameter_min_m) + ", " +
+                       std::to_string(s.diameter_max_m) + "]");
+    if (std::abs(p.density_kg_m3 - config.particle_material.density_kg_m3) >
+        kPrinted * config.particle_material.density_kg_m3)
+      throw InputError(config.source_path + ": materials.particle.density = " +
+                       std::to_string(config.particle_material.density_kg_m3) + ", but atom " +
+                       std::to_string(p.id) + " of " + file + " has density " +
+                       std::to_string(p.density_kg_m3));
+  }
+}
+}  // namespace
+
+std::vector<ParticleSpec> generate_particles(const CaseConfig& config) {
+  std::vector<ParticleSpec> particles;
+  switch (config.particles.source) {
+    case ParticleSource::kLattice:
+      particles = lattice_particles(config);
+      break;
+    case ParticleSource::kFile:
+      try {
+        particles = read_lammps_data(config.particles.data_file);
+      } catch (const InputError& e) {
+        throw InputError(config.source_path + ": particles.file: " + e.what());
+      }
+      check_file_particles(config, particles);
+      for (ParticleSpec& p : particles) p.density_kg_m3 = config.particle_material.density_kg_m3;
+      break;
+    case ParticleSource::kReferenceHopper:
+      try {
+        particles = reference_hopper_lattice(config.particles.count,
+                                             config.particle_material.density_kg_m3);
+      } catch (const InputError& e) {
+        throw InputError(config.source_path + ": " + e.what());
+      }
+      break;
+  }
+  assign_layers(particles, config.particles.layers);
+  return particles;
 }
 
 }  // namespace grainflow

@@ -1,5 +1,6 @@
 #pragma once
-// Initial particles: polydisperse spheres on a jittered cubic lattice, without overlaps.
+// Initial particles: polydisperse spheres on a jittered cubic lattice without overlaps, or
+// read from a data file.
 #include <vector>
 
 #include "engine/case_config.hpp"
@@ -7,9 +8,11 @@
 
 namespace grainflow {
 
-/// Fills the region's lattice sites lowest layer first (sites of a layer in random order),
-/// diameters uniform in [min, max], ids 1..N, layers by height. Throws InputError naming the
-/// case file when the region cannot hold `count` particles.
+/// The case's initial particles, with layers by height. From the lattice: the region's sites
+/// lowest layer first (sites of a layer in random order), diameters uniform in [min, max], ids
+/// 1..N. From particles.file: its atoms, checked against count, diameters and density. Throws
+/// InputError naming the case file when the region cannot hold `count` particles or the file
+/// does not match the case.
 std::vector<ParticleSpec> generate_particles(const CaseConfig& config);
 
 }  // namespace grainflow

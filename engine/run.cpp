@@ -7,9 +7,12 @@
 #include <optional>
 #include <vector>
 
+#include "engine/checkpoint.hpp"
+#include "engine/checkpoint_writer.hpp"
 #include "engine/diagnostics.hpp"
 #include "engine/discharge.hpp"
 #include "engine/errors.hpp"
+#include "engine/filling.hpp"
 #include "engine/particle_generator.hpp"
 #include "engine/progress_log.hpp"
 #include "engine/simulation.hpp"
@@ -47,6 +50,36 @@ std::unique_ptr<Simulation> make_simulation(const CaseConfig& config, MPI_Comm c
   require_clear_of_walls(config, all, make_walls(config.walls));
   return std::make_unique<Simulation>(config, round_robin_share(all, comm), comm);
 }
+
+// A simulation and what the run knows of its past.
+struct Start {
+  std::unique_ptr<Simulation> simulation;
+  std::optional<double> settled_time_s;
+};
+
+// The simulation a checkpoint saved, checked against the case it is to continue under.
+Start restart_simulation(const CaseConfig& config, const std::filesystem::path& file,
+                         MPI_Comm comm) {
+  ParticleStore locals;
+  const CheckpointMeta meta = read_checkpoint(file, locals, comm);
+  require_compatible(file, meta, config);
+  if (meta.settled_time_s && !config.filling)
+    throw InputError(file.string() + ": the checkpoint is of a filled bed (settled at t = " +
+                     std::to_string(*meta.settled_time_s) + " s), but " + config.source_path +
+                     " has no [filling] table to say when its gate opens");
+  return {std::make_unique<Simulation>(config, std::move(locals), meta.step, comm),
+          meta.settled_time_s};
+}
+
+bool is_root(MPI_Comm comm) {
+  int rank = 0;
+  MPI_Comm_rank(comm, &rank);
+  return rank == 0;
+}
+
+double seconds_since(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
 }  // namespace
 
 int default_check_ranks(const CaseConfig& config, MPI_Comm comm) {
@@ -73,9 +106,10 @@ void check_case(const CaseConfig& config, int ranks) {
 
 RunSummary run_case(const CaseConfig& config, MPI_Comm comm,
                     const std::filesystem::path& output_dir, std::span<Observer* const> observers,
-                    std::ostream& log) {
-  const std::unique_ptr<Simulation> simulation = make_simulation(config, comm);
-  Simulation& sim = *simulation;
+                    std::ostream& log, const std::optional<std::filesystem::path>& restart) {
+  Start begin = restart ? restart_simulation(config, *restart, comm)
+                        : Start{make_simulation(config, comm), std::nullopt};
+  Simulation& sim = *begin.simulation;
   ProgressLog progress(log, config.output.progress_interval_s);
   DiagnosticsCsv diagnostics(output_dir / "diagnostics.csv", config.output.diagnostics_interval_s);
   sim.add_observer(progress);
@@ -86,6 +120,13 @@ RunSummary run_case(const CaseConfig& config, MPI_Comm comm,
                       config.discharge->interval_s);
     sim.add_observer(*discharge);
   }
+  std::optional<CheckpointWriter> checkpoints;
+  if (config.output.checkpoint_interval_s) {
+    checkpoints.emplace(output_dir / "checkpoint.h5", *config.output.checkpoint_interval_s,
+                        config.time_step_s);
+    if (begin.settled_time_s) checkpoints->set_settled_time(*begin.settled_time_s);
+    sim.add_observer(*checkpoints);
+  }
   for (Observer* o : observers) sim.add_observer(*o);
 
   RunSummary s;
@@ -93,14 +134,50 @@ RunSummary run_case(const CaseConfig& config, MPI_Comm comm,
   MPI_Comm_size(comm, &s.ranks);
   s.grid = sim.decomposition().grid();
   s.particles_initial = sim.particle_count();
+  s.start_step = sim.step_count();
+  if (restart) s.restarted_from = restart->string();
   const auto start = std::chrono::steady_clock::now();
-  sim.run_until(config.end_time_s);
-  s.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  double end_time_s = config.end_time_s;
+  if (config.filling) {
+    const FillingConfig& f = *config.filling;
+    s.has_filling = true;
+    if (!begin.settled_time_s) {
+      const FillingOutcome filled = fill_until_settled(sim, f);
+      begin.settled_time_s = filled.settled_time_s;
+      s.filling_wall_time_s = filled.wall_time_s;
+      sim.assign_layers_by_height(config.particles.layers);
+      if (checkpoints) checkpoints->set_settled_time(filled.settled_time_s);
+      save_checkpoint(output_dir / "filled.h5", sim.view(), filled.settled_time_s);
+      if (is_root(comm))
+        log << "filled: settled at t = " << filled.settled_time_s << " s (kinetic energy "
+            << filled.kinetic_energy_j << " J) after " << filled.wall_time_s
+            << " s wall; layers assigned by height; saved " << (output_dir / "filled.h5").string()
+            << std::endl;
+    }
+    s.settled_time_s = *begin.settled_time_s;
+    s.gate_open_time_s = s.settled_time_s + f.open_delay_s;
+    sim.schedule_gate_removal(f.gate, s.gate_open_time_s);
+    end_time_s = s.gate_open_time_s + f.discharge_time_s;
+    if (is_root(comm))
+      log << "gate \"" << f.gate << "\" opens at t = " << s.gate_open_time_s
+          << " s; the run ends at t = " << end_time_s << " s" << std::endl;
+  }
+  if (restart && sim.time_s() >= end_time_s - 0.5 * config.time_step_s)
+    throw InputError(restart->string() + ": the checkpoint is at t = " +
+                     std::to_string(sim.time_s()) + " s, at or past the end of " +
+                     config.source_path + " (t = " + std::to_string(end_time_s) + " s)");
+  if (config.filling && sim.time_s() < s.gate_open_time_s) sim.advance_until(s.gate_open_time_s);
+  const auto discharge_start = std::chrono::steady_clock::now();
+  sim.run_until(end_time_s);
+  if (config.filling) s.discharge_wall_time_s = seconds_since(discharge_start);
+  s.wall_time_s = seconds_since(start);
   s.particles_final = sim.particle_count();
   s.steps = sim.step_count();
   s.simulated_time_s = sim.time_s();
   s.particle_steps_per_second =
-      s.wall_time_s > 0 ? static_cast<double>(s.particles_initial * s.steps) / s.wall_time_s : 0;
+      s.wall_time_s > 0
+          ? static_cast<double>(s.particles_initial * (s.steps - s.start_step)) / s.wall_time_s
+          : 0;
   s.kinetic_energy_final_j = sim.kinetic_energy_j();
   s.imbalance_final = sim.final_imbalance();
   s.rebalances = sim.rebalances();
@@ -141,6 +218,16 @@ void write_summary_json(const RunSummary& s, const std::filesystem::path& file) 
         << "  \"discharged_mass_kg\": " << s.discharged_mass_kg << ",\n"
         << "  \"discharge_rate_kg_per_s\": " << s.discharge_rate_kg_per_s << ",\n"
         << "  \"beverloo_rate_kg_per_s\": " << s.beverloo_rate_kg_per_s;
+  if (s.has_filling)
+    out << ",\n"
+        << "  \"settled_time_s\": " << s.settled_time_s << ",\n"
+        << "  \"gate_open_time_s\": " << s.gate_open_time_s << ",\n"
+        << "  \"filling_wall_time_s\": " << s.filling_wall_time_s << ",\n"
+        << "  \"discharge_wall_time_s\": " << s.discharge_wall_time_s;
+  if (!s.restarted_from.empty())
+    out << ",\n"
+        << "  \"restarted_from\": " << json_string(s.restarted_from) << ",\n"
+        << "  \"start_step\": " << s.start_step;
   out << "\n}\n";
 }
 

@@ -3,6 +3,7 @@
 #include <array>
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <ostream>
 #include <span>
 #include <string>
@@ -34,6 +35,14 @@ struct RunSummary {
   double discharge_rate_kg_per_s = 0;      ///< steady rate, fitted over 20-80 % of that mass
   double beverloo_rate_kg_per_s = 0;       ///< C = 0.58, k = 1.5, D0 = the hydraulic diameter
   double beverloo_orifice_diameter_m = 0;  ///< the D0 used: hydraulic diameter of the orifice
+  // Set only with a [filling] table.
+  bool has_filling = false;
+  double settled_time_s = 0;         ///< when the bed was found settled
+  double gate_open_time_s = 0;       ///< when the gate opened
+  double filling_wall_time_s = 0;    ///< wall time of the filling in this run (0 after a restart)
+  double discharge_wall_time_s = 0;  ///< wall time from the gate's opening to the end
+  std::string restarted_from;        ///< the checkpoint this run continued, if any
+  std::int64_t start_step = 0;       ///< the step it started at (0 unless restarted)
 };
 
 /// Checks that a case can run on `ranks` ranks: builds the initial particles, the walls and the
@@ -43,12 +52,15 @@ void check_case(const CaseConfig& config, int ranks);
 int default_check_ranks(const CaseConfig& config, MPI_Comm comm);
 
 /// Runs the case to its end time with the given extra observers; rank 0 logs to `log` and
-/// writes output_dir/diagnostics.csv. Throws InputError for a case that cannot start and
-/// RunError for a run that fails. With config.discharge, it also writes output_dir/discharge.csv
-/// and fills the discharge fields of the summary.
+/// writes output_dir/diagnostics.csv. Throws InputError for a case that cannot start (or a
+/// checkpoint that cannot be continued) and RunError for a run that fails. With
+/// config.discharge, it also writes output_dir/discharge.csv and fills the discharge fields of
+/// the summary. With config.filling it fills until settled, writes output_dir/filled.h5, and
+/// opens the gate; with output.checkpoint_interval it keeps output_dir/checkpoint.h5 current.
+/// With `restart`, the run continues from that checkpoint instead of the case's particles.
 RunSummary run_case(const CaseConfig& config, MPI_Comm comm,
                     const std::filesystem::path& output_dir, std::span<Observer* const> observers,
-                    std::ostream& log);
+                    std::ostream& log, const std::optional<std::filesystem::path>& restart = {});
 
 /// Writes the summary as JSON (rank 0 only should call it).
 void write_summary_json(const RunSummary& s, const std::filesystem::path& file);

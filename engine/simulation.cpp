@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <ctime>
+#include <limits>
 #include <numeric>
 #include <sstream>
 #include <stdexcept>
@@ -26,13 +27,19 @@ bool inside(const Vec3& x, const Vec3& lo, const Vec3& hi) {
   return (x.array() >= lo.array()).all() && (x.array() <= hi.array()).all();
 }
 // The largest radius anywhere: the case's largest diameter, or the largest particle given.
-double global_max_radius(const CaseConfig& c, const std::vector<ParticleSpec>& particles,
-                         MPI_Comm comm) {
-  const double local = std::max(0.5 * c.particles.diameter_max_m, max_radius(particles));
+double global_max_radius(const CaseConfig& c, const ParticleStore& locals, MPI_Comm comm) {
+  double local = 0.5 * c.particles.diameter_max_m;
+  for (std::size_t i = 0; i < locals.n_local(); ++i) local = std::max(local, locals.radius[i]);
   double r = 0;
   MPI_Allreduce(&local, &r, 1, MPI_DOUBLE, MPI_MAX, comm);
   if (!(r > 0)) throw InputError(c.source_path + ": no particles, so no size for the contact grid");
   return r;
+}
+
+ParticleStore store_of(const std::vector<ParticleSpec>& particles) {
+  ParticleStore store;
+  for (const ParticleSpec& p : particles) store.add_local(p);
+  return store;
 }
 
 CellGrid make_grid(const CaseConfig& c, double cell_m) {
@@ -79,13 +86,22 @@ double max_radius(const std::vector<ParticleSpec>& particles) {
 
 Simulation::Simulation(const CaseConfig& config, const std::vector<ParticleSpec>& particles,
                        MPI_Comm comm)
+    : Simulation(config, store_of(particles), 0, false, comm) {}
+
+Simulation::Simulation(const CaseConfig& config, ParticleStore locals, std::int64_t step,
+                       MPI_Comm comm)
+    : Simulation(config, std::move(locals), step, true, comm) {}
+
+Simulation::Simulation(const CaseConfig& config, ParticleStore locals, std::int64_t step,
+                       bool restarted, MPI_Comm comm)
     : config_(config),
       comm_(comm),
       dt_s_(config.time_step_s),
-      max_radius_m_(global_max_radius(config, particles, comm)),
+      max_radius_m_(global_max_radius(config, locals, comm)),
       cell_size_m_(contact_cell_size_m(max_radius_m_)),
       decomposition_(config.domain_min, config.domain_max,
                      rank_grid(config, size_of(comm), cell_size_m_), cell_size_m_, rank_of(comm)),
+      store_(std::move(locals)),
       walls_(make_walls(config.walls)),
       grid_(make_grid(config, cell_size_m_)),
       wall_index_(grid_, walls_, max_radius_m_),
@@ -95,8 +111,11 @@ Simulation::Simulation(const CaseConfig& config, const std::vector<ParticleSpec>
       integrator_(make_integrator(config.integrator, config.particle_material.restitution < 1 ||
                                                          config.wall_material.restitution < 1)),
       exchange_(comm),
-      balancer_(config.decomposition, comm) {
-  for (const ParticleSpec& p : particles) store_.add_local(p);
+      balancer_(config.decomposition, comm),
+      step_(step),
+      time_s_(static_cast<double>(step) * config.time_step_s),
+      restarted_(restarted) {
+  if (store_.n_ghost() != 0) throw std::logic_error("Simulation: initial particles with ghosts");
   place_initial_planes();
   exchange_.migrate(store_, decomposition_);
 }
@@ -147,6 +166,13 @@ void Simulation::evaluate_forces(double spring_dt_s) {
 }
 
 void Simulation::notify_start() {
+  started_ = true;
+  if (restarted_) {
+    // The saved accelerations and springs are those the uninterrupted run had after its last
+    // correction; evaluating forces here would rotate every spring once more.
+    for (Observer* o : observers_) o->on_start(view());
+    return;
+  }
   store_.clear_ghosts();
   exchange_.halo(store_, decomposition_, cell_size_m_);
   // Forces of the initial state, without advancing the springs: a start in contact (or a
@@ -161,7 +187,6 @@ void Simulation::notify_start() {
   integrator_->initialise(store_);
   store_.history.drop_unmarked(store_.n_local());
   for (Observer* o : observers_) o->on_start(view());
-  started_ = true;
 }
 
 void Simulation::step() {
@@ -206,10 +231,43 @@ void Simulation::step() {
 }
 
 void Simulation::run_until(double end_time_s) {
+  advance_until(end_time_s);
+  finish();
+}
+
+void Simulation::advance_until(double end_time_s) {
   if (!started_) notify_start();
   const auto steps = static_cast<std::int64_t>(std::llround(end_time_s / dt_s_));
   while (step_ < steps) step();
+}
+
+void Simulation::finish() {
+  if (!started_) notify_start();
   for (Observer* o : observers_) o->on_finish(view());
+}
+
+void Simulation::assign_layers_by_height(int layers) {
+  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  for (std::size_t i = 0; i < store_.n_local(); ++i) {
+    lo = std::min(lo, store_.x[i].z());
+    hi = std::max(hi, store_.x[i].z());
+  }
+  MPI_Allreduce(MPI_IN_PLACE, &lo, 1, MPI_DOUBLE, MPI_MIN, comm_);
+  MPI_Allreduce(MPI_IN_PLACE, &hi, 1, MPI_DOUBLE, MPI_MAX, comm_);
+  const double band = (hi - lo) / layers;
+  for (std::size_t i = 0; i < store_.n_local(); ++i)
+    store_.layer[i] =
+        band > 0 ? std::min(layers - 1, static_cast<int>((store_.x[i].z() - lo) / band)) : 0;
+}
+
+int Simulation::schedule_gate_removal(const std::string& gate, double at_s) {
+  int count = 0;
+  for (PolygonWall& w : walls_) {
+    if (w.name() != gate && !w.name().starts_with(gate + ".")) continue;
+    w.set_remove_at_s(at_s);
+    ++count;
+  }
+  return count;
 }
 
 std::string Simulation::step_context() const {

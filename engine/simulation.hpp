@@ -30,22 +30,40 @@ class Simulation {
   /// exactly one rank); the planes are placed for equal counts and particles sent to their
   /// owners. Collective. Throws InputError when the case's decomposition does not fit.
   Simulation(const CaseConfig& config, const std::vector<ParticleSpec>& particles, MPI_Comm comm);
+  /// Continues a saved run: `locals` are this rank's share of a checkpoint's particles with
+  /// their full integrator state and contact history, at step `step`. The initial force
+  /// evaluation is skipped (re-evaluating would advance the springs of the saved state), so the
+  /// run continues bit for bit as the uninterrupted one would in reproducible mode. Collective.
+  Simulation(const CaseConfig& config, ParticleStore locals, std::int64_t step, MPI_Comm comm);
   // The force kernels hold references to the walls and the wall index inside.
   Simulation(const Simulation&) = delete;
   Simulation& operator=(const Simulation&) = delete;
 
   void add_observer(Observer& observer) { observers_.push_back(&observer); }
 
-  /// Advances until the simulated time reaches end_time_s (to within half a step).
+  /// Advances until the simulated time reaches end_time_s (to within half a step), then tells
+  /// the observers the run has finished.
   void run_until(double end_time_s);
+  /// Advances until end_time_s like run_until, without finishing (a phase of a longer run).
+  void advance_until(double end_time_s);
+  /// Tells the observers the run has finished.
+  void finish();
   /// Advances one step. Collective. Throws RunError naming the step and the particle when a
   /// particle leaves the domain or its state stops being finite; the other ranks then throw
   /// PeerFailure at the same step.
   void step();
 
+  /// Collective: sets every particle's layer to its band among `layers` bands of equal height
+  /// between the lowest and the highest particle centre (layer 0 at the bottom).
+  void assign_layers_by_height(int layers);
+  /// Makes the walls named `gate`, or `gate.*` (the faces of a box or STL wall), vanish at
+  /// time at_s; returns how many walls that is.
+  int schedule_gate_removal(const std::string& gate, double at_s);
+
   SimulationView view() const;
   std::int64_t step_count() const { return step_; }
   double time_s() const { return time_s_; }
+  double time_step_s() const { return dt_s_; }
   const ParticleStore& particles() const { return store_; }
   const std::vector<PolygonWall>& walls() const { return walls_; }
   const Decomposition& decomposition() const { return decomposition_; }
@@ -64,6 +82,8 @@ class Simulation {
   static constexpr int kResortInterval = 100;
 
  private:
+  Simulation(const CaseConfig& config, ParticleStore locals, std::int64_t step, bool restarted,
+             MPI_Comm comm);
   void place_initial_planes();
   void migrate_and_balance();
   void evaluate_forces(double spring_dt_s);
@@ -94,6 +114,7 @@ class Simulation {
   double last_compute_time_s_ = 0;
   double last_comm_time_s_ = 0;
   bool started_ = false;
+  bool restarted_ = false;  // the state came from a checkpoint, forces and all
 };
 
 /// Every size-th particle of `all`, starting at this rank's index: a share for the Simulation

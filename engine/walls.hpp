@@ -33,6 +33,8 @@ class PolygonWall {
   const std::vector<Vec3>& vertices() const { return vertices_; }
   const Vec3& normal() const { return normal_; }
   std::optional<double> remove_at_s() const { return remove_at_s_; }
+  /// Makes the wall a gate that vanishes at t_s (a gate opened when the bed has settled).
+  void set_remove_at_s(double t_s) { remove_at_s_ = t_s; }
   Vec3 bounding_min() const;
   Vec3 bounding_max() const;
 

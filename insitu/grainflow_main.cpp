@@ -2,6 +2,7 @@
 #include <CLI/CLI.hpp>
 #include <filesystem>
 #include <iostream>
+#include <optional>
 #include <string>
 
 #include <mpi.h>
@@ -66,7 +67,8 @@ int check(const std::string& case_path, int ranks, MPI_Comm comm) {
   });
 }
 
-int run(const std::string& case_path, const std::filesystem::path& output_dir, MPI_Comm comm) {
+int run(const std::string& case_path, const std::filesystem::path& output_dir,
+        const std::optional<std::filesystem::path>& restart, MPI_Comm comm) {
   return guarded(comm, [&] {
     const grainflow::CaseConfig config = grainflow::read_case_file(case_path);
     // Rank 0 creates the directory; every rank learns whether it could, so all stop together.
@@ -84,9 +86,11 @@ int run(const std::string& case_path, const std::filesystem::path& output_dir, M
                                   (failure.empty() ? "" : ": " + failure));
     if (rank_of(comm) == 0)
       std::cout << "grainflow " << GRAINFLOW_VERSION << ": case '" << config.name << "' from "
-                << case_path << ", output in " << output_dir.string() << std::endl;
+                << case_path << ", output in " << output_dir.string()
+                << (restart ? ", restarting from " + restart->string() : std::string())
+                << std::endl;
     const grainflow::RunSummary summary =
-        grainflow::run_case(config, comm, output_dir, {}, std::cout);
+        grainflow::run_case(config, comm, output_dir, {}, std::cout, restart);
     if (rank_of(comm) == 0) {
       grainflow::write_summary_json(summary, output_dir / "summary.json");
       std::cout << "done: " << summary.steps << " steps, " << summary.simulated_time_s
@@ -100,6 +104,12 @@ int run(const std::string& case_path, const std::filesystem::path& output_dir, M
                   << grainflow::kBeverlooC << ", k " << grainflow::kBeverlooK
                   << ", D0 = hydraulic diameter " << summary.beverloo_orifice_diameter_m
                   << " m): " << summary.beverloo_rate_kg_per_s << " kg/s" << std::endl;
+      if (summary.has_filling)
+        std::cout << "filling: settled at t = " << summary.settled_time_s << " s, "
+                  << summary.filling_wall_time_s << " s wall"
+                  << (summary.restarted_from.empty() ? "" : " (restarted: filled before)")
+                  << "; discharge from t = " << summary.gate_open_time_s << " s, "
+                  << summary.discharge_wall_time_s << " s wall" << std::endl;
     }
   });
 }
@@ -118,6 +128,9 @@ int main(int argc, char** argv) {
   run_cmd->add_option("CASE", case_path, "case file (TOML)")->required();
   run_cmd->add_option("--output,-o", output_dir, "directory for summary.json and outputs")
       ->capture_default_str();
+  std::string restart_path;
+  run_cmd->add_option("--restart", restart_path,
+                      "continue from this checkpoint (e.g. DIR/filled.h5 of an earlier run)");
   CLI::App* check_cmd = app.add_subcommand("check", "validate a case without running it");
   check_cmd->add_option("CASE", case_path, "case file (TOML)")->required();
   int check_ranks = 0;
@@ -137,7 +150,11 @@ int main(int argc, char** argv) {
     MPI_Finalize();
     return code;
   }
-  if (*run_cmd) code = run(case_path, output_dir, MPI_COMM_WORLD);
+  if (*run_cmd) {
+    std::optional<std::filesystem::path> restart;
+    if (!restart_path.empty()) restart = restart_path;
+    code = run(case_path, output_dir, restart, MPI_COMM_WORLD);
+  }
   if (*check_cmd) code = check(case_path, check_ranks, MPI_COMM_WORLD);
   MPI_Finalize();
   return code;

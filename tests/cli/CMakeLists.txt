@@ -90,3 +90,23 @@ add_test(NAME mpi_decomposition_that_does_not_fit_is_refused
 set_tests_properties(mpi_run_failure_stops_every_rank
                      mpi_decomposition_that_does_not_fit_is_refused PROPERTIES
   LABELS mpi TIMEOUT 300 PROCESSORS 3 ENVIRONMENT "${GRAINFLOW_TEST_ENV}")
+
+# Filling to rest, the filled checkpoint, a restart from it on another rank count, and
+# checkpoints refused.
+add_test(NAME mpi_fill_and_restart_on_other_ranks
+  COMMAND ${CMAKE_COMMAND} -DGRAINFLOW=$<TARGET_FILE:grainflow> -DMODE=fill_restart
+          "-DMPIEXEC=${MPIEXEC_EXECUTABLE};--oversubscribe"
+          -DCASE=${run_cases}/tiny_fill.toml -DOUT=${CMAKE_CURRENT_BINARY_DIR}/fill_restart
+          -P ${run_driver})
+set_tests_properties(mpi_fill_and_restart_on_other_ranks PROPERTIES
+  LABELS mpi TIMEOUT 600 PROCESSORS 3 ENVIRONMENT "${GRAINFLOW_TEST_ENV}")
+
+# The README's main job: the demo fills, settles and discharges on 2 ranks. Its 6000 spheres
+# weigh at least 6000 * 2500 * pi/6 * (1.95 mm)^3 = 0.0583 kg; most of that must pass.
+add_test(NAME demo_case_fills_and_discharges
+  COMMAND ${CMAKE_COMMAND} -DGRAINFLOW=$<TARGET_FILE:grainflow> -DMODE=fill_discharge -DRANKS=2
+          "-DMPIEXEC=${MPIEXEC_EXECUTABLE};--oversubscribe" -DMIN_MASS=0.05
+          -DCASE=${PROJECT_SOURCE_DIR}/cases/demo.toml -DOUT=${CMAKE_CURRENT_BINARY_DIR}/demo
+          -P ${run_driver})
+set_tests_properties(demo_case_fills_and_discharges PROPERTIES
+  LABELS validation TIMEOUT 1800 PROCESSORS 2 ENVIRONMENT "${GRAINFLOW_TEST_ENV}")

@@ -16,6 +16,13 @@
 #                   every rank with exit 1 and one message naming step and particle
 #   -DMODE=decomposition -DCASE=f.toml -DOUT=dir -DMPIEXEC=...  check --ranks, and a grid that
 #                   does not match the ranks of mpirun, are refused with exit 2 and one message
+#   -DMODE=fill_restart -DCASE=f.toml -DOUT=dir -DMPIEXEC=...  a [filling] case on 2 ranks
+#                   writes filled.h5 and the filling fields; a restart from it on 3 ranks
+#                   continues to the same end with every particle; damaged, missing and
+#                   mismatched checkpoints are refused with exit 2 and one message
+#   -DMODE=fill_discharge -DCASE=f.toml -DOUT=dir -DMPIEXEC=... -DRANKS=n -DMIN_MASS=kg  a
+#                   [filling] case fills (filled.h5), discharges at least MIN_MASS, keeps
+#                   every particle
 cmake_minimum_required(VERSION 3.25)
 
 include(${CMAKE_CURRENT_LIST_DIR}/cli_common.cmake)
@@ -200,6 +207,109 @@ elseif(MODE STREQUAL "decomposition")
   endif()
   require_once("${err}" "grainflow: error:" "the error")
   require_contains("${err}" "decomposition.grid" "stderr")
+elseif(MODE STREQUAL "fill_restart")
+  file(REMOVE_RECURSE "${OUT}")
+  execute_process(COMMAND ${MPIEXEC} -np 2 "${GRAINFLOW}" run "${CASE}" --output "${OUT}/fill"
+    RESULT_VARIABLE f_code OUTPUT_VARIABLE f_out ERROR_VARIABLE f_err TIMEOUT 300)
+  require_code(f 0 "mpirun -np 2 grainflow run ${CASE}")
+  require_contains("${f_out}" "filled: settled at t = " "the filling log")
+  if(NOT EXISTS "${OUT}/fill/filled.h5")
+    message(FATAL_ERROR "no filled.h5 after filling:\n${f_out}")
+  endif()
+  file(READ "${OUT}/fill/summary.json" fill_json)
+  foreach(key particles_initial particles_final steps settled_time_s gate_open_time_s
+              filling_wall_time_s discharge_wall_time_s discharged_mass_kg)
+    string(JSON fill_${key} GET "${fill_json}" ${key})
+  endforeach()
+  if(NOT fill_particles_final EQUAL fill_particles_initial OR NOT fill_settled_time_s GREATER 0
+     OR NOT fill_discharged_mass_kg GREATER 0)
+    message(FATAL_ERROR "filling run: unexpected summary:\n${fill_json}")
+  endif()
+
+  # The filled bed continues on 3 ranks to the same end, with every particle.
+  execute_process(COMMAND ${MPIEXEC} -np 3 "${GRAINFLOW}" run "${CASE}" --output "${OUT}/restart"
+                          --restart "${OUT}/fill/filled.h5"
+    RESULT_VARIABLE r_code OUTPUT_VARIABLE r_out ERROR_VARIABLE r_err TIMEOUT 300)
+  require_code(r 0 "mpirun -np 3 grainflow run --restart filled.h5")
+  require_contains("${r_out}" "restarting from" "the restart's first line")
+  if(r_out MATCHES "filled: settled")
+    message(FATAL_ERROR "the restart filled again:\n${r_out}")
+  endif()
+  file(READ "${OUT}/restart/summary.json" json)
+  foreach(key ranks particles_initial particles_final steps settled_time_s start_step)
+    string(JSON ${key} GET "${json}" ${key})
+  endforeach()
+  if(NOT ranks EQUAL 3 OR NOT particles_initial EQUAL fill_particles_initial
+     OR NOT particles_final EQUAL fill_particles_initial OR NOT steps EQUAL fill_steps
+     OR NOT settled_time_s EQUAL fill_settled_time_s OR NOT start_step GREATER 0)
+    message(FATAL_ERROR "restart: unexpected summary:\n${json}\nfilling run:\n${fill_json}")
+  endif()
+
+  # Refused, never half-read: exit 2 and one message naming the file.
+  function(require_refused file expect what)
+    execute_process(COMMAND ${MPIEXEC} -np 2 "${GRAINFLOW}" run ${ARGN} --output "${OUT}/bad"
+                            --restart "${file}"
+      RESULT_VARIABLE code OUTPUT_VARIABLE out ERROR_VARIABLE err TIMEOUT 120)
+    if(NOT code EQUAL 2)
+      message(FATAL_ERROR "${what}: exit code ${code}, expected 2\n${out}\n${err}")
+    endif()
+    require_once("${err}" "grainflow: error:" "the error (${what})")
+    require_contains("${err}" "${file}" "the error (${what})")
+    require_contains("${err}" "${expect}" "the error (${what})")
+  endfunction()
+  file(SIZE "${OUT}/fill/filled.h5" size)
+  math(EXPR half "${size} / 2")
+  file(COPY_FILE "${OUT}/fill/filled.h5" "${OUT}/truncated.h5")
+  execute_process(COMMAND truncate -s ${half} "${OUT}/truncated.h5" RESULT_VARIABLE t_code)
+  if(NOT t_code EQUAL 0)
+    message(FATAL_ERROR "truncate failed")
+  endif()
+  require_refused("${OUT}/truncated.h5" "truncated or damaged" "a truncated checkpoint" "${CASE}")
+  require_refused("${OUT}/missing.h5" "no such file" "a missing checkpoint" "${CASE}")
+  file(WRITE "${OUT}/text.h5" "not a checkpoint\n")
+  require_refused("${OUT}/text.h5" "not a grainflow checkpoint" "a text file" "${CASE}")
+  file(READ "${CASE}" text)
+  string(REPLACE "friction = 0.4" "friction = 0.5" other "${text}")
+  file(WRITE "${OUT}/other_friction.toml" "${other}")
+  require_refused("${OUT}/fill/filled.h5" "materials.particle.friction" "another case's checkpoint"
+                  "${OUT}/other_friction.toml")
+elseif(MODE STREQUAL "fill_discharge")
+  file(REMOVE_RECURSE "${OUT}")
+  execute_process(COMMAND ${MPIEXEC} -np ${RANKS} "${GRAINFLOW}" run "${CASE}" --output "${OUT}"
+    RESULT_VARIABLE r_code OUTPUT_VARIABLE r_out ERROR_VARIABLE r_err TIMEOUT 1800)
+  require_code(r 0 "mpirun -np ${RANKS} grainflow run ${CASE}")
+  require_contains("${r_out}" "filled: settled at t = " "the filling log")
+  require_contains("${r_out}" "discharge: " "the closing lines")
+  if(NOT EXISTS "${OUT}/filled.h5")
+    message(FATAL_ERROR "no filled.h5:\n${r_out}")
+  endif()
+  file(READ "${OUT}/summary.json" json)
+  foreach(key particles_initial particles_final discharged_mass_kg settled_time_s)
+    string(JSON ${key} GET "${json}" ${key})
+  endforeach()
+  if(NOT particles_final EQUAL particles_initial OR discharged_mass_kg LESS MIN_MASS)
+    message(FATAL_ERROR "expected every particle kept and >= ${MIN_MASS} kg discharged:\n${json}")
+  endif()
+  # Every sample accounts for every particle once: above the orifice plane or below it.
+  file(STRINGS "${OUT}/discharge.csv" rows)
+  list(POP_FRONT rows header)
+  require_contains("${header}" "particles_above,particles_below" "the discharge.csv header")
+  list(LENGTH rows n_rows)
+  foreach(row IN LISTS rows)
+    string(REPLACE "," ";" f "${row}")
+    list(GET f 2 above)
+    list(GET f 3 below)
+    math(EXPR sum "${above} + ${below}")
+    if(NOT sum EQUAL particles_initial)
+      message(FATAL_ERROR "discharge.csv row ${row}: ${above} + ${below} != ${particles_initial}")
+    endif()
+  endforeach()
+  if(NOT below EQUAL 0 AND n_rows GREATER 10)
+    message(STATUS "settled at ${settled_time_s} s, ${discharged_mass_kg} kg discharged, "
+                   "${n_rows} samples each accounting for all ${particles_initial} particles")
+  else()
+    message(FATAL_ERROR "expected particles below the orifice at the end and > 10 samples")
+  endif()
 else()
   message(FATAL_ERROR "run_case.cmake: unknown MODE '${MODE}'")
 endif()

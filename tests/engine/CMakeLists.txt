@@ -18,3 +18,18 @@ grainflow_unit_test(stl_reader_test SOURCES stl_reader_test.cpp)
 target_compile_definitions(stl_reader_test PRIVATE GRAINFLOW_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 grainflow_unit_test(hopper_geometry_test SOURCES hopper_geometry_test.cpp)
 target_compile_definitions(hopper_geometry_test PRIVATE GRAINFLOW_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+grainflow_unit_test(filling_test SOURCES filling_test.cpp)
+target_compile_definitions(filling_test PRIVATE GRAINFLOW_TEST_DATA="${PROJECT_SOURCE_DIR}/tests/data")
+grainflow_mpi_test(restart_mpi_test SOURCES restart_mpi_test.cpp RANKS 2 3)
+target_compile_definitions(restart_mpi_test
+                           PRIVATE GRAINFLOW_TEST_DATA="${PROJECT_SOURCE_DIR}/tests/data")
+grainflow_mpi_test(checkpoint_test SOURCES checkpoint_test.cpp RANKS 1 2 3)
+# The test damages checkpoints through HDF5 itself: the same parallel build the engine links.
+set(HDF5_PREFER_PARALLEL TRUE)
+find_package(HDF5 REQUIRED COMPONENTS C)
+target_include_directories(checkpoint_test SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
+target_link_libraries(checkpoint_test PRIVATE ${HDF5_LIBRARIES})
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+grainflow_unit_test(reference_lattice_test SOURCES reference_lattice_test.cpp)
+target_compile_definitions(reference_lattice_test PRIVATE
+  GRAINFLOW_TEST_DATA="${PROJECT_SOURCE_DIR}/tests/data" GRAINFLOW_PYTHON="${Python3_EXECUTABLE}")

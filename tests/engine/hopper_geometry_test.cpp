@@ -41,7 +41,10 @@ HopperConfig reference_hopper(bool lid, bool gate) {
   h.lid = lid;
   h.box_min = Vec3(-0.075, -0.075, 0.0);
   h.box_max = Vec3(0.075, 0.075, 0.10);
-  if (gate) h.gate_remove_at_s = 0.0;
+  if (gate) {
+    h.gate = true;
+    h.gate_remove_at_s = 0.0;
+  }
   return h;
 }
 
@@ -347,7 +350,7 @@ TEST_F(HopperCaseTest, RefusesBadDimensionsNamingTheKey) {
        "h.toml:56: walls[0].open_box_faces[0]: expected one of \"-x\""},
       {kReferenceKeys + "remove_at = 1.0\n",
        "h.toml:56: walls[0].remove_at: unknown key (allowed in walls[0]: name, type, orifice, "
-       "orifice_z, section, funnel_angle, top, lid, box_min, box_max, gate_remove_at, "
+       "orifice_z, section, funnel_angle, top, lid, box_min, box_max, gate, gate_remove_at, "
        "open_box_faces)"},
       {replaced("section = 0.10\n", ""), "walls[0].section: missing required key"},
   };
