@@ -83,12 +83,27 @@ struct DecompositionConfig {
   bool reproducible = false;  ///< bit-identical trajectories on any number of ranks
 };
 
+/// The orifice's shape, for Beverloo's prediction.
+enum class OrificeShape { kSquare, kCircle };
+
 /// Discharge measurement through a horizontal plane (the orifice's), and Beverloo's prediction.
 struct DischargeConfig {
-  double plane_z_m = 0;           ///< height of the orifice plane
-  double orifice_side_m = 0;      ///< side of the square orifice, for Beverloo's D0
+  double plane_z_m = 0;  ///< height of the orifice plane
+  OrificeShape orifice_shape = OrificeShape::kSquare;
+  double orifice_size_m = 0;      ///< side of a square orifice or diameter of a circular one
   double interval_s = 0;          ///< simulated seconds between discharge.csv rows
   double packing_fraction = 0.6;  ///< bulk density / particle density, for Beverloo
+};
+
+/// In-situ visualisation through ParaView Catalyst (insitu/): which pipelines, how often.
+/// The engine only carries it; a build without the in-situ layer refuses a case that asks.
+struct InsituConfig {
+  /// Built-in pipeline names ("layers", "decomposition", "extracts") or paths of the user's
+  /// Catalyst scripts (*.py, resolved relative to the case file).
+  std::vector<std::string> pipelines;
+  std::optional<double> interval_s;            ///< simulated seconds between Catalyst calls
+  std::optional<std::int64_t> interval_steps;  ///< or steps; exactly one of the two is set
+  std::array<int, 2> image_size{1280, 720};    ///< pixels, width and height, for rendered images
 };
 
 struct CaseConfig {
@@ -113,6 +128,7 @@ struct CaseConfig {
   DecompositionConfig decomposition;
   std::optional<DischargeConfig> discharge;  ///< absent: no discharge measurement
   std::optional<FillingConfig> filling;      ///< absent: time.end and fixed gate times
+  std::optional<InsituConfig> insitu;        ///< absent: no in-situ visualisation
 };
 
 }  // namespace grainflow

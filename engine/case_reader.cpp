@@ -706,7 +706,18 @@ DecompositionConfig read_decomposition(const TableReader& t, const CaseConfig& c
 DischargeConfig read_discharge(const TableReader& t, const CaseConfig& c) {
   DischargeConfig d;
   d.plane_z_m = t.get("plane_z", Number{{c.domain_min.z(), c.domain_max.z(), true, true}, "m"});
-  d.orifice_side_m = t.get("orifice_side", Number{kPositive, "m"});
+  // One size, named for its shape: a side would be misread as a diameter and vice versa.
+  if (t.find("orifice_side") && t.find("orifice_diameter"))
+    t.field("orifice_diameter")
+        .fail(
+            "give either discharge.orifice_side (a square orifice) or "
+            "discharge.orifice_diameter (a circular one), not both");
+  if (t.find("orifice_diameter")) {
+    d.orifice_shape = OrificeShape::kCircle;
+    d.orifice_size_m = t.get("orifice_diameter", Number{kPositive, "m"});
+  } else {
+    d.orifice_size_m = t.get("orifice_side", Number{kPositive, "m"});
+  }
   d.interval_s =
       t.get_optional("interval", Number{kPositive, "s"}).value_or(c.output.diagnostics_interval_s);
   d.packing_fraction =
@@ -746,6 +757,46 @@ void check_gate(const TableReader& t, const CaseConfig& c) {
   if (found == 0)
     t.field("gate").fail("expected the name of a wall in [[walls]], got \"" + gate +
                          "\", which names none");
+}
+
+/// The [insitu] table. Built-in pipelines are names; anything ending in .py is a user script,
+/// found relative to the case file like an STL mesh.
+InsituConfig read_insitu(const TableReader& t) {
+  const std::vector<std::string> builtin = {"layers", "decomposition", "extracts"};
+  InsituConfig in;
+  if (!t.find("pipelines")) t.get("pipelines", Text{});  // reports the missing key
+  const Field f = t.field("pipelines");
+  require_array(f, "an array of pipeline names or script paths", 1,
+                std::numeric_limits<std::size_t>::max());
+  for (std::size_t i = 0; i < f.value.as_array().size(); ++i) {
+    const Field item = f.element(i);
+    const std::string name = Text{}.read(item);
+    if (name.ends_with(".py")) {
+      in.pipelines.push_back(
+          (std::filesystem::path(item.file).parent_path() / name).lexically_normal().string());
+      continue;
+    }
+    if (std::find(builtin.begin(), builtin.end(), name) == builtin.end())
+      item.expected("one of " + join(builtin, true) + " or a script path ending in .py",
+                    '"' + name + '"');
+    if (std::find(in.pipelines.begin(), in.pipelines.end(), name) != in.pipelines.end())
+      item.fail('"' + name + "\" is listed twice");
+    in.pipelines.push_back(name);
+  }
+  in.interval_s = t.get_optional("interval", Number{kPositive, "s"});
+  in.interval_steps = t.get_optional("interval_steps", Integer{1});
+  if (in.interval_s && in.interval_steps)
+    t.field("interval_steps")
+        .fail("give either insitu.interval (simulated seconds) or insitu.interval_steps, not both");
+  if (!in.interval_s && !in.interval_steps)
+    t.get("interval", Number{kPositive, "s"});  // reports the missing cadence
+  if (t.find("image_size")) {
+    const Field sf = t.field("image_size");
+    require_array(sf, "an array of 2 integers [width, height] >= 16 (pixels)", 2, 2);
+    for (std::size_t k = 0; k < 2; ++k)
+      in.image_size[k] = static_cast<int>(Integer{16, 16384}.read(sf.element(k)));
+  }
+  return in;
 }
 
 /// Refuses a time step above the Rayleigh bound of the smallest particle, unless allowed.
@@ -852,7 +903,7 @@ CaseConfig read_case_file(const std::filesystem::path& path) {
   const toml::value root = parse_file(path, file);
   const TableReader top(Field{root, "", file, false},
                         {"case", "time", "domain", "physics", "materials", "particles", "output",
-                         "decomposition", "walls", "discharge", "filling"});
+                         "decomposition", "walls", "discharge", "filling", "insitu"});
   CaseConfig c;
   c.source_path = file;
   c.name = top.table("case", {"name"}).get("name", Text{});
@@ -894,8 +945,12 @@ CaseConfig read_case_file(const std::filesystem::path& path) {
                                                "check_interval_steps", "cost", "reproducible"}))
     c.decomposition = read_decomposition(*decomposition, c);
   if (const auto discharge = top.optional_table(
-          "discharge", {"plane_z", "orifice_side", "interval", "packing_fraction"}))
+          "discharge",
+          {"plane_z", "orifice_side", "orifice_diameter", "interval", "packing_fraction"}))
     c.discharge = read_discharge(*discharge, c);
+  if (const auto insitu =
+          top.optional_table("insitu", {"pipelines", "interval", "interval_steps", "image_size"}))
+    c.insitu = read_insitu(*insitu);
   c.walls = read_walls(top);
   if (filling) {
     c.filling = read_filling(*filling);

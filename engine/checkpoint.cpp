@@ -18,6 +18,7 @@
 #include <utility>
 #include <vector>
 
+#include "engine/communicator.hpp"
 #include "engine/errors.hpp"
 
 namespace grainflow {
@@ -53,17 +54,6 @@ std::string attempt(F&& f) {
     const std::string what = e.what();
     return what.empty() ? "unknown error" : what;
   }
-}
-
-int rank_of(MPI_Comm comm) {
-  int r = 0;
-  MPI_Comm_rank(comm, &r);
-  return r;
-}
-int size_of(MPI_Comm comm) {
-  int s = 1;
-  MPI_Comm_size(comm, &s);
-  return s;
 }
 
 std::string broadcast(std::string s, int root, MPI_Comm comm) {

@@ -42,6 +42,13 @@ double beverloo_rate_kg_per_s(double bulk_density_kg_m3, double gravity_m_s2,
   return C * bulk_density_kg_m3 * std::sqrt(gravity_m_s2) * std::pow(open_m, 2.5);
 }
 
+double beverloo_square_rate_kg_per_s(double bulk_density_kg_m3, double gravity_m_s2, double side_m,
+                                     double particle_diameter_m, double C, double k) {
+  return 4 / std::numbers::pi *
+         beverloo_rate_kg_per_s(bulk_density_kg_m3, gravity_m_s2, side_m, particle_diameter_m, C,
+                                k);
+}
+
 double hydraulic_diameter_m(double side_m) {
   const double area = side_m * side_m;
   const double perimeter = 4 * side_m;

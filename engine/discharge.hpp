@@ -16,12 +16,9 @@ namespace grainflow {
 /// Matter 9). rho_b is the bulk density (solid density times packing fraction). Returns 0 when
 /// the orifice is no wider than the empty annulus, D0 <= k d.
 ///
-/// For the project's square orifice of side s, D0 is a choice. grainflow reports by default
-/// D0 = hydraulic_diameter_m(s) = 4A/P = s: the usual reduction of a non-circular orifice to
-/// one length, and the one the peers' reference hopper states (D_h = 40 mm), so the numbers
-/// compare with theirs. equivalent_circle_diameter_m(s), the circle of the same area (about
-/// 1.128 s), is the other common choice; for a 40 mm orifice and 2.15 mm grains it predicts
-/// about 39 % more (0.98 against 0.71 kg/s at rho_b = 1500 kg/m^3), so say which is used.
+/// This circular form is what C and k were fitted to; for a square orifice grainflow uses
+/// beverloo_square_rate_kg_per_s below (the area form), which the flat-bottomed validation cases
+/// check against a circle and a square of the same hydraulic diameter.
 inline constexpr double kBeverlooC = 0.58;  ///< Mankoc et al. 2007
 inline constexpr double kBeverlooK = 1.5;   ///< Mankoc et al. 2007
 double beverloo_rate_kg_per_s(double bulk_density_kg_m3, double gravity_m_s2,
@@ -33,6 +30,16 @@ double hydraulic_diameter_m(double side_m);
 
 /// Diameter of the circle with the area of a square of side `side_m`: s sqrt(4/pi).
 double equivalent_circle_diameter_m(double side_m);
+
+/// Beverloo's law for a square orifice of side s, in the area form of the same correlation:
+/// W = (4/pi) C rho_b sqrt(g) (s - k d)^(5/2), i.e. the circle's C rho_b sqrt(g) A_eff
+/// sqrt(D_eff) / (pi/4) with the open area A_eff = (s - k d)^2 and width D_eff = s - k d. The
+/// circular form with D0 = s would treat the square as its inscribed circle, 4/pi less area;
+/// in a flat-bottomed silo here a 16 mm square discharged 1.24-1.33 times a circle of 16 mm
+/// (cases/validation_beverloo.toml). Returns 0 when s <= k d.
+double beverloo_square_rate_kg_per_s(double bulk_density_kg_m3, double gravity_m_s2, double side_m,
+                                     double particle_diameter_m, double C = kBeverlooC,
+                                     double k = kBeverlooK);
 
 /// One sample of the discharge series (the same on every rank).
 struct DischargeSample {

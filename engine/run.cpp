@@ -9,6 +9,7 @@
 
 #include "engine/checkpoint.hpp"
 #include "engine/checkpoint_writer.hpp"
+#include "engine/communicator.hpp"
 #include "engine/diagnostics.hpp"
 #include "engine/discharge.hpp"
 #include "engine/errors.hpp"
@@ -72,9 +73,7 @@ Start restart_simulation(const CaseConfig& config, const std::filesystem::path& 
 }
 
 bool is_root(MPI_Comm comm) {
-  int rank = 0;
-  MPI_Comm_rank(comm, &rank);
-  return rank == 0;
+  return rank_of(comm) == 0;
 }
 
 double seconds_since(std::chrono::steady_clock::time_point start) {
@@ -186,12 +185,17 @@ RunSummary run_case(const CaseConfig& config, MPI_Comm comm,
     s.has_discharge = true;
     s.discharged_mass_kg = discharge->discharged_mass_kg();
     s.discharge_rate_kg_per_s = discharge->steady_rate_kg_per_s();
-    s.beverloo_orifice_diameter_m = hydraulic_diameter_m(d.orifice_side_m);
     const double mean_diameter_m =
         0.5 * (config.particles.diameter_min_m + config.particles.diameter_max_m);
-    s.beverloo_rate_kg_per_s = beverloo_rate_kg_per_s(
-        d.packing_fraction * config.particle_material.density_kg_m3, config.gravity.norm(),
-        s.beverloo_orifice_diameter_m, mean_diameter_m);
+    const double bulk_density = d.packing_fraction * config.particle_material.density_kg_m3;
+    s.circular_orifice = d.orifice_shape == OrificeShape::kCircle;
+    s.beverloo_orifice_diameter_m =
+        s.circular_orifice ? d.orifice_size_m : hydraulic_diameter_m(d.orifice_size_m);
+    s.beverloo_rate_kg_per_s =
+        s.circular_orifice ? beverloo_rate_kg_per_s(bulk_density, config.gravity.norm(),
+                                                    d.orifice_size_m, mean_diameter_m)
+                           : beverloo_square_rate_kg_per_s(bulk_density, config.gravity.norm(),
+                                                           d.orifice_size_m, mean_diameter_m);
   }
   return s;
 }

@@ -31,10 +31,11 @@ struct RunSummary {
   std::int64_t rebalances = 0;
   // Set only with a [discharge] table; otherwise 0 and left out of summary.json.
   bool has_discharge = false;
-  double discharged_mass_kg = 0;           ///< mass below the orifice plane at the end
-  double discharge_rate_kg_per_s = 0;      ///< steady rate, fitted over 20-80 % of that mass
-  double beverloo_rate_kg_per_s = 0;       ///< C = 0.58, k = 1.5, D0 = the hydraulic diameter
-  double beverloo_orifice_diameter_m = 0;  ///< the D0 used: hydraulic diameter of the orifice
+  double discharged_mass_kg = 0;       ///< mass below the orifice plane at the end
+  double discharge_rate_kg_per_s = 0;  ///< steady rate, fitted over 20-80 % of that mass
+  double beverloo_rate_kg_per_s = 0;   ///< C = 0.58, k = 1.5; a square's area form (discharge.hpp)
+  double beverloo_orifice_diameter_m = 0;  ///< D0: the circle's diameter or the square's side
+  bool circular_orifice = false;
   // Set only with a [filling] table.
   bool has_filling = false;
   double settled_time_s = 0;         ///< when the bed was found settled

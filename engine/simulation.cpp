@@ -9,6 +9,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "engine/communicator.hpp"
 #include "engine/errors.hpp"
 #include "engine/material.hpp"
 
@@ -49,17 +50,6 @@ CellGrid make_grid(const CaseConfig& c, double cell_m) {
     throw InputError(c.source_path + ": domain: too large for the contact grid (more than 4e9 " +
                      "cells of " + std::to_string(cell_m) + " m); shrink domain.min/domain.max");
   }
-}
-
-int rank_of(MPI_Comm comm) {
-  int rank = 0;
-  MPI_Comm_rank(comm, &rank);
-  return rank;
-}
-int size_of(MPI_Comm comm) {
-  int size = 1;
-  MPI_Comm_size(comm, &size);
-  return size;
 }
 
 // Wall time, for communication: waiting for a message burns no CPU in the model of the paper,

@@ -8,17 +8,14 @@
 #include <mpi.h>
 
 #include "engine/case_reader.hpp"
+#include "engine/communicator.hpp"
 #include "engine/discharge.hpp"
 #include "engine/errors.hpp"
 #include "engine/run.hpp"
 
 namespace {
 
-int rank_of(MPI_Comm comm) {
-  int rank = 0;
-  MPI_Comm_rank(comm, &rank);
-  return rank;
-}
+using grainflow::rank_of;
 
 // Runs `body` and maps its failure to the exit code every rank returns. A failure on one rank
 // reaches the others through an all-reduce, so no rank waits forever; the lowest failing rank
@@ -101,9 +98,12 @@ int run(const std::string& case_path, const std::filesystem::path& output_dir,
       if (summary.has_discharge)
         std::cout << "discharge: " << summary.discharged_mass_kg << " kg passed, steady rate "
                   << summary.discharge_rate_kg_per_s << " kg/s; Beverloo (C "
-                  << grainflow::kBeverlooC << ", k " << grainflow::kBeverlooK
-                  << ", D0 = hydraulic diameter " << summary.beverloo_orifice_diameter_m
-                  << " m): " << summary.beverloo_rate_kg_per_s << " kg/s" << std::endl;
+                  << grainflow::kBeverlooC << ", k " << grainflow::kBeverlooK << ", "
+                  << (summary.circular_orifice ? "circular orifice, D0 = "
+                                               : "square orifice of side s = ")
+                  << summary.beverloo_orifice_diameter_m << " m"
+                  << (summary.circular_orifice ? "" : ", W = (4/pi) C rho_b sqrt(g) (s - k d)^2.5")
+                  << "): " << summary.beverloo_rate_kg_per_s << " kg/s" << std::endl;
       if (summary.has_filling)
         std::cout << "filling: settled at t = " << summary.settled_time_s << " s, "
                   << summary.filling_wall_time_s << " s wall"

@@ -192,7 +192,8 @@ TEST_F(CaseReaderTest, GoodCaseParsesToTheRightValues) {
 
   ASSERT_TRUE(c.discharge.has_value());
   EXPECT_DOUBLE_EQ(c.discharge->plane_z_m, 0.1);
-  EXPECT_DOUBLE_EQ(c.discharge->orifice_side_m, 0.04);
+  EXPECT_DOUBLE_EQ(c.discharge->orifice_size_m, 0.04);
+  EXPECT_EQ(c.discharge->orifice_shape, OrificeShape::kSquare);
   EXPECT_DOUBLE_EQ(c.discharge->interval_s, 0.005);
   EXPECT_DOUBLE_EQ(c.discharge->packing_fraction, 0.62);
 

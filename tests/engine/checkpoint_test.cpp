@@ -25,9 +25,11 @@
 #include <string>
 #include <vector>
 
+#include "engine/communicator.hpp"
 #include "engine/contact_history.hpp"
 #include "engine/errors.hpp"
 #include "engine/particle_store.hpp"
+#include "support/mpi_checks.hpp"
 #include "support/test_case.hpp"
 
 namespace grainflow {
@@ -35,21 +37,11 @@ namespace {
 
 namespace fs = std::filesystem;
 
-int rank_in(MPI_Comm comm) {
-  int r = 0;
-  MPI_Comm_rank(comm, &r);
-  return r;
-}
-int size_in(MPI_Comm comm) {
-  int s = 1;
-  MPI_Comm_size(comm, &s);
-  return s;
-}
 int world_rank() {
-  return rank_in(MPI_COMM_WORLD);
+  return rank_of(MPI_COMM_WORLD);
 }
 int world_size() {
-  return size_in(MPI_COMM_WORLD);
+  return size_of(MPI_COMM_WORLD);
 }
 
 std::string broadcast(std::string s, MPI_Comm comm = MPI_COMM_WORLD) {
@@ -65,32 +57,7 @@ bool broadcast(bool b) {
   return v != 0;
 }
 
-// Only rank 0's GoogleTest printer is active, and an ASSERT on one rank would leave the others
-// waiting in a collective: failures are collected per rank, printed to stderr by the rank that
-// saw them, and summed, so that every rank passes or fails each check together.
-class Checks {
- public:
-  template <class Describe>
-  void expect(bool ok, Describe&& describe) {
-    if (ok) return;
-    if (failures_ < 8) messages_.push_back(describe());
-    ++failures_;
-  }
-  /// Collective over MPI_COMM_WORLD.
-  void finish(const std::string& context) {
-    for (const auto& m : messages_)
-      std::fprintf(stderr, "[rank %d] %s: %s\n", world_rank(), context.c_str(), m.c_str());
-    long total = failures_;
-    MPI_Allreduce(MPI_IN_PLACE, &total, 1, MPI_LONG, MPI_SUM, MPI_COMM_WORLD);
-    EXPECT_EQ(total, 0) << context << " (failures summed over ranks; details on stderr)";
-    messages_.clear();
-    failures_ = 0;
-  }
-
- private:
-  std::vector<std::string> messages_;
-  long failures_ = 0;
-};
+using testing::Checks;
 
 /// A fresh directory under /tmp, the same on every rank; removed with its content at the end.
 class TempDir {
@@ -222,7 +189,7 @@ CheckpointMeta test_meta(std::uint64_t seed) {
 /// Collective over comm: writer rank r writes random_store(r).
 void write_random(const fs::path& file, std::uint64_t seed, const Layout& layout,
                   MPI_Comm comm = MPI_COMM_WORLD) {
-  const ParticleStore s = random_store(rank_in(comm), size_in(comm), seed, layout);
+  const ParticleStore s = random_store(rank_of(comm), size_of(comm), seed, layout);
   write_checkpoint(file, test_meta(seed), s, comm);
 }
 
@@ -314,8 +281,8 @@ void expect_read_back(Checks& checks, const fs::path& file, int writers, std::ui
                       const Layout& layout, MPI_Comm comm) {
   const Written w = written_by(writers, seed, layout);
   const std::size_t total = w.order.size();
-  const auto r = static_cast<std::size_t>(rank_in(comm));
-  const auto p = static_cast<std::size_t>(size_in(comm));
+  const auto r = static_cast<std::size_t>(rank_of(comm));
+  const auto p = static_cast<std::size_t>(size_of(comm));
   const std::size_t begin = total * r / p, end = total * (r + 1) / p;
 
   ParticleStore store;

@@ -22,6 +22,7 @@
 #include "engine/contact_history.hpp"
 #include "engine/decomposition.hpp"
 #include "engine/particle_store.hpp"
+#include "support/mpi_checks.hpp"
 
 namespace grainflow {
 namespace {
@@ -57,31 +58,7 @@ Vec3 sum_all(Vec3 v) {
   return v;
 }
 
-// Only rank 0's GoogleTest printer is active and an ASSERT on one rank would leave the others
-// waiting in a collective: failures are collected per rank, printed to stderr by the rank that
-// saw them, and summed, so that every rank passes or fails each check together.
-class Checks {
- public:
-  template <class Describe>
-  void expect(bool ok, Describe&& describe) {
-    if (ok) return;
-    if (failures_ < 8) messages_.push_back(describe());
-    ++failures_;
-  }
-  /// Collective.
-  void finish(const std::string& context) {
-    for (const auto& m : messages_)
-      std::fprintf(stderr, "[rank %d] %s: %s\n", world_rank(), context.c_str(), m.c_str());
-    const std::int64_t total = sum_all(failures_);
-    EXPECT_EQ(total, 0) << context << " (failures summed over ranks; details on stderr)";
-    messages_.clear();
-    failures_ = 0;
-  }
-
- private:
-  std::vector<std::string> messages_;
-  std::int64_t failures_ = 0;
-};
+using testing::Checks;
 
 std::string text(const std::array<int, 3>& g) {
   return std::to_string(g[0]) + "x" + std::to_string(g[1]) + "x" + std::to_string(g[2]);

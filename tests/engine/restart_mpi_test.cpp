@@ -18,6 +18,7 @@
 #include "engine/case_reader.hpp"
 #include "engine/checkpoint.hpp"
 #include "engine/checkpoint_writer.hpp"
+#include "engine/communicator.hpp"
 #include "engine/particle_generator.hpp"
 #include "engine/simulation.hpp"
 
@@ -26,17 +27,6 @@ namespace {
 
 constexpr int kStepsBefore = 730;  // not a multiple of the re-sort or load-check intervals
 constexpr int kStepsAfter = 520;
-
-int rank_of(MPI_Comm comm) {
-  int r = 0;
-  MPI_Comm_rank(comm, &r);
-  return r;
-}
-int size_of(MPI_Comm comm) {
-  int s = 0;
-  MPI_Comm_size(comm, &s);
-  return s;
-}
 
 CaseConfig bed_case() {
   CaseConfig c = read_case_file(GRAINFLOW_TEST_DATA "/mpi_cases/settling_bed.toml");

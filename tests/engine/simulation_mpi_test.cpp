@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "engine/case_reader.hpp"
+#include "engine/communicator.hpp"
 #include "engine/particle_generator.hpp"
 #include "engine/simulation.hpp"
 
@@ -18,17 +19,6 @@ namespace grainflow {
 namespace {
 
 constexpr int kSteps = 1500;
-
-int rank_of(MPI_Comm comm) {
-  int r = 0;
-  MPI_Comm_rank(comm, &r);
-  return r;
-}
-int size_of(MPI_Comm comm) {
-  int s = 0;
-  MPI_Comm_size(comm, &s);
-  return s;
-}
 
 /// One way of running the bed: how many ranks and how the domain is cut.
 struct Layout {

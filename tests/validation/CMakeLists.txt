@@ -1,0 +1,35 @@
+# Validation against the physics: the flat-bottomed silo of cases/validation_beverloo.toml
+# discharges at Beverloo's rate. `grainflow run` on 2 ranks is the fixture (the program users
+# run, output in the build tree); beverloo_discharge_test then checks its summary.json and
+# discharge.csv. CTest runs the fixture first, and skips the checks when it fails.
+if(NOT TARGET grainflow)
+  message(STATUS "grainflow program not built: the Beverloo validation is skipped")
+  return()
+endif()
+
+add_executable(beverloo_discharge_test beverloo_discharge_test.cpp)
+target_link_libraries(beverloo_discharge_test PRIVATE grainflow_engine grainflow_test_main)
+# Defaults for a run by hand; the tests below set both in the environment.
+target_compile_definitions(beverloo_discharge_test PRIVATE
+  GRAINFLOW_VALIDATION_CASE="${PROJECT_SOURCE_DIR}/cases/validation_beverloo.toml"
+  GRAINFLOW_VALIDATION_OUT="${CMAKE_CURRENT_BINARY_DIR}/validation_beverloo")
+
+# grainflow_beverloo_validation(NAME): runs cases/NAME.toml on 2 ranks as a fixture (about 4e8
+# particle-steps: 2-4 minutes on 2 free cores, longer when they are shared), then the checks.
+function(grainflow_beverloo_validation name)
+  set(case_file ${PROJECT_SOURCE_DIR}/cases/${name}.toml)
+  set(out ${CMAKE_CURRENT_BINARY_DIR}/${name})
+  add_test(NAME ${name}_run
+    COMMAND ${GRAINFLOW_MPIEXEC} -n 2 $<TARGET_FILE:grainflow> run ${case_file} --output ${out})
+  set_tests_properties(${name}_run PROPERTIES
+    LABELS validation PROCESSORS 2 TIMEOUT 1500 ENVIRONMENT "${GRAINFLOW_TEST_ENV}"
+    FIXTURES_SETUP ${name})
+  add_test(NAME ${name}_checks COMMAND beverloo_discharge_test)
+  set_tests_properties(${name}_checks PROPERTIES
+    LABELS validation TIMEOUT 60 FIXTURES_REQUIRED ${name}
+    ENVIRONMENT "${GRAINFLOW_TEST_ENV};GRAINFLOW_VALIDATION_CASE=${case_file};GRAINFLOW_VALIDATION_OUT=${out}")
+endfunction()
+
+# The circular orifice Beverloo's C and k were fitted to, and a square one (its area form).
+grainflow_beverloo_validation(validation_beverloo)
+grainflow_beverloo_validation(validation_beverloo_square)
