@@ -79,7 +79,7 @@ elseif(MODE STREQUAL "discharge")
   file(REMOVE_RECURSE "${OUT}")
   run_grainflow(r run "${CASE}" --output "${OUT}")
   require_code(r 0 "grainflow run ${CASE}")
-  require_contains("${r_out}" "kg/s; Beverloo (C 0.58, k 1.5, D0 = hydraulic diameter "
+  require_contains("${r_out}" "kg/s; Beverloo (C 0.58, k 1.5, square orifice of side s = "
                    "the closing discharge line")
   file(READ "${OUT}/summary.json" json)
   foreach(key particles_initial discharged_mass_kg discharge_rate_kg_per_s beverloo_rate_kg_per_s)

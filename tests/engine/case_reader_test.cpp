@@ -596,7 +596,8 @@ const BadInput kBadInputs[] = {
      "discharge.orifice_side", "orifice_side", "got a string"},
     {"unknown_discharge_key", "packing_fraction = 0.62", "packing_fraction = 0.62\nrate = 1",
      "discharge.rate", "rate = 1",
-     "unknown key (allowed in discharge: plane_z, orifice_side, interval, packing_fraction)"},
+     "unknown key (allowed in discharge: plane_z, orifice_side, orifice_diameter, interval, "
+     "packing_fraction)"},
     // Decomposition.
     {"unknown_decomposition_key", "reproducible = true", "reproducible = true\nplanes = 3",
      "decomposition.planes", "planes",
