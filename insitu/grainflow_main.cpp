@@ -2,8 +2,10 @@
 #include <CLI/CLI.hpp>
 #include <filesystem>
 #include <iostream>
+#include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <mpi.h>
 
@@ -12,6 +14,9 @@
 #include "engine/discharge.hpp"
 #include "engine/errors.hpp"
 #include "engine/run.hpp"
+#ifdef GRAINFLOW_HAVE_INSITU
+#include "insitu/catalyst_adaptor.hpp"
+#endif
 
 namespace {
 
@@ -86,8 +91,25 @@ int run(const std::string& case_path, const std::filesystem::path& output_dir,
                 << case_path << ", output in " << output_dir.string()
                 << (restart ? ", restarting from " + restart->string() : std::string())
                 << std::endl;
+    // The in-situ adaptor lives in this scope, so Catalyst is finalised before MPI_Finalize.
+    std::vector<grainflow::Observer*> observers;
+#ifdef GRAINFLOW_HAVE_INSITU
+    std::unique_ptr<grainflow::insitu::CatalystAdaptor> insitu;
+    if (config.insitu) {
+      insitu =
+          std::make_unique<grainflow::insitu::CatalystAdaptor>(config, comm, output_dir, std::cout);
+      observers.push_back(insitu.get());
+    }
+#else
+    if (config.insitu && rank_of(comm) == 0)
+      std::cout << "grainflow: note: " << case_path
+                << " asks for in-situ output ([insitu]), but this grainflow was built without "
+                   "the in-situ layer (GRAINFLOW_INSITU=OFF): the physics runs, no images or "
+                   "extracts are written"
+                << std::endl;
+#endif
     const grainflow::RunSummary summary =
-        grainflow::run_case(config, comm, output_dir, {}, std::cout, restart);
+        grainflow::run_case(config, comm, output_dir, observers, std::cout, restart);
     if (rank_of(comm) == 0) {
       grainflow::write_summary_json(summary, output_dir / "summary.json");
       std::cout << "done: " << summary.steps << " steps, " << summary.simulated_time_s

@@ -61,3 +61,68 @@ grainflow_catalyst_smoke_test(catalyst_smoke NP 2 EMPTY_RANK -1
 # Three ranks, the middle one empty (a drained subdomain): the others still composite.
 grainflow_catalyst_smoke_test(catalyst_smoke_empty_rank NP 3 EMPTY_RANK 1
   CHECKS "--min-foreground 0.02 --min-colors 32 ${hue_rank0} ${hue_rank2}")
+
+# --- grainflow's in-situ layer end to end (run_insitu_case.cmake) ---------------------------
+# The case: tiny_hopper (400 spheres, 4 layers, about 8300 steps of 30 us) in reproducible mode;
+# each test swaps its [insitu] table. A run takes 10-30 s on 2 cores.
+if(TARGET grainflow)
+  set(insitu_case ${PROJECT_SOURCE_DIR}/tests/data/insitu_cases/tiny_hopper.toml)
+
+  # grainflow_insitu_test(NAME NP n MODE mode INSITU "key = value|..." [STEPS_PER_CALL k]
+  #                       [SCRIPT path]): one run_insitu_case.cmake run (see its header).
+  function(grainflow_insitu_test name)
+    cmake_parse_arguments(ARG "" "NP;MODE;INSITU;STEPS_PER_CALL;SCRIPT" "" ${ARGN})
+    add_test(NAME ${name}
+      COMMAND ${CMAKE_COMMAND}
+        -DMODE=${ARG_MODE}
+        -DGRAINFLOW=$<TARGET_FILE:grainflow>
+        -DPNG_CHECK=$<TARGET_FILE:png_check>
+        -DPVPYTHON=${GRAINFLOW_PVPYTHON}
+        -DBASE_CASE=${insitu_case}
+        -DINSITU=${ARG_INSITU}
+        -DSTEPS_PER_CALL=${ARG_STEPS_PER_CALL}
+        -DSCRIPT=${ARG_SCRIPT}
+        -DOUT=${CMAKE_CURRENT_BINARY_DIR}/${name}_out
+        -DNP=${ARG_NP}
+        -DMPIEXEC=${grainflow_mpiexec_command}
+        -DBACKEND=${GRAINFLOW_RENDER_BACKEND}
+        -DXVFB_RUN=${GRAINFLOW_XVFB_RUN}
+        -DLAYERS=4
+        -DPARTICLES=400
+        "-DDIAMETER=1.95e-3 2.35e-3"
+        "-DDOMAIN=-0.027 -0.027 -0.002 0.027 0.027 0.092"
+        -P ${CMAKE_CURRENT_SOURCE_DIR}/run_insitu_case.cmake)
+    set_tests_properties(${name} PROPERTIES
+      LABELS insitu
+      PROCESSORS ${ARG_NP}
+      TIMEOUT 600
+      ENVIRONMENT "${GRAINFLOW_INSITU_TEST_ENV}"
+      ENVIRONMENT_MODIFICATION "${GRAINFLOW_INSITU_TEST_ENV_MODIFICATION}")
+  endfunction()
+
+  set(all_builtins "pipelines = [\"layers\", \"decomposition\", \"extracts\"]")
+  # The three built-ins at a cadence in steps, on 2 ranks, and in simulated seconds on 4.
+  grainflow_insitu_test(insitu_pipelines_np2 NP 2 MODE pipelines STEPS_PER_CALL 1500
+    INSITU "${all_builtins}|interval_steps = 1500|image_size = [480, 360]")
+  grainflow_insitu_test(insitu_pipelines_np4 NP 4 MODE pipelines STEPS_PER_CALL 1000
+    INSITU "${all_builtins}|interval = 0.03|image_size = [480, 360]")
+  # A version-2 script, as ParaView's File > Save Catalyst State writes it, runs unmodified.
+  grainflow_insitu_test(insitu_v2_script NP 2 MODE v2 STEPS_PER_CALL 2000
+    INSITU "pipelines = [\"${CMAKE_CURRENT_SOURCE_DIR}/v2_pipeline.py\"]|interval_steps = 2000")
+  # A broken script stops the run (exit 2, its name in the message) on every rank, no hang:
+  # a version-2 one failing as it is imported, a legacy one failing when first called.
+  set(broken_import ${CMAKE_CURRENT_SOURCE_DIR}/broken_import.py)
+  grainflow_insitu_test(insitu_script_error_at_import NP 3 MODE error SCRIPT ${broken_import}
+    INSITU "pipelines = [\"layers\", \"${broken_import}\"]|interval_steps = 1000|image_size = [320, 240]")
+  grainflow_insitu_test(insitu_script_error_at_run NP 2 MODE error
+    SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/broken_runtime.py
+    INSITU "pipelines = [\"${CMAKE_CURRENT_SOURCE_DIR}/broken_runtime.py\"]|interval_steps = 1000")
+  # In-situ output leaves the physics alone.
+  grainflow_insitu_test(insitu_physics_unchanged NP 2 MODE identical
+    INSITU "pipelines = [\"layers\", \"extracts\"]|interval_steps = 2000|image_size = [320, 240]")
+  # No DISPLAY: grainflow starts (and stops) an Xvfb of its own, or says that it cannot.
+  grainflow_insitu_test(insitu_starts_own_xvfb NP 2 MODE own_xvfb
+    INSITU "pipelines = [\"layers\"]|interval_steps = 3000|image_size = [320, 240]")
+  grainflow_insitu_test(insitu_refuses_without_xvfb NP 2 MODE no_xvfb
+    INSITU "pipelines = [\"layers\"]|interval_steps = 3000")
+endif()

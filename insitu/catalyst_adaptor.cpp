@@ -1,0 +1,489 @@
+#include "insitu/catalyst_adaptor.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdlib>
+#include <fstream>
+#include <iomanip>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <vtkCPDataDescription.h>
+#include <vtkCPInputDataDescription.h>
+#include <vtkCPProcessor.h>
+#include <vtkCPPythonPipeline.h>
+#include <vtkDataObject.h>
+#include <vtkDoubleArray.h>
+#include <vtkFieldData.h>
+#include <vtkInformation.h>
+#include <vtkLogger.h>
+#include <vtkMPI.h>
+#include <vtkNew.h>
+#include <vtkPythonInterpreter.h>
+#include <vtkSmartPointer.h>
+#include <vtkStringArray.h>
+
+#include "engine/errors.hpp"
+#include "insitu/catalyst_channels.hpp"
+#include "insitu/movie.hpp"
+#include "insitu/offscreen_display.hpp"
+
+#ifndef GRAINFLOW_RENDER_BACKEND
+#define GRAINFLOW_RENDER_BACKEND "X"
+#endif
+#ifndef GRAINFLOW_PIPELINE_DIR
+#define GRAINFLOW_PIPELINE_DIR "pipelines"
+#endif
+
+namespace grainflow::insitu {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr const char* kBuiltins[] = {"layers", "decomposition", "extracts"};
+constexpr int kMovieFps = 10;
+
+// Neither vtkCPPythonPipeline::CreateAndInitializePipeline nor a pipeline's CoProcess reports a
+// Python exception raised by the script (both return success; ParaView 5.11). Python prints
+// every such exception through sys.excepthook, so a hook records the last one in an environment
+// variable that C++ reads back after each call into a script.
+constexpr const char* kErrorVariable = "GRAINFLOW_PIPELINE_ERROR";
+constexpr const char* kErrorHook = R"(
+import os as _grainflow_os, sys as _grainflow_sys
+def _grainflow_excepthook(kind, value, tb, _previous=_grainflow_sys.excepthook):
+    _grainflow_os.environ["GRAINFLOW_PIPELINE_ERROR"] = "%s: %s" % (kind.__name__, value)
+    _previous(kind, value, tb)
+_grainflow_sys.excepthook = _grainflow_excepthook
+)";
+
+double wall_s() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+std::string json_string(const std::string& s) {
+  std::string out = "\"";
+  for (const char c : s) {
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += c;
+    } else if (static_cast<unsigned char>(c) < 0x20) {
+      char buffer[8];
+      std::snprintf(buffer, sizeof buffer, "\\u%04x", c);
+      out += buffer;
+    } else {
+      out += c;
+    }
+  }
+  return out + "\"";
+}
+
+fs::path builtin_pipeline_dir() {
+  const char* dir = std::getenv("GRAINFLOW_PIPELINE_DIR");
+  return dir != nullptr && dir[0] != '\0' ? fs::path(dir) : fs::path(GRAINFLOW_PIPELINE_DIR);
+}
+
+// Changes the working directory for as long as it lives: a user's script writes relative paths
+// into the run's output directory, as vtkCPProcessor::CoProcess arranges for its pipelines.
+class WorkingDirectory {
+ public:
+  explicit WorkingDirectory(const fs::path& dir) {
+    std::error_code ec;
+    previous_ = fs::current_path(ec);
+    if (!ec) fs::current_path(dir, ec);
+    if (ec) previous_.clear();
+  }
+  ~WorkingDirectory() {
+    std::error_code ec;
+    if (!previous_.empty()) fs::current_path(previous_, ec);
+  }
+  WorkingDirectory(const WorkingDirectory&) = delete;
+  WorkingDirectory& operator=(const WorkingDirectory&) = delete;
+
+ private:
+  fs::path previous_;
+};
+
+std::string last_python_error() {
+  const char* e = std::getenv(kErrorVariable);
+  return e != nullptr ? std::string(e) : std::string();
+}
+
+}  // namespace
+
+/// One pipeline script and what it cost.
+struct PipelineRun {
+  std::string label;  ///< built-in name or the script's file name
+  bool builtin = false;
+  fs::path script;
+  vtkSmartPointer<vtkCPPythonPipeline> pipeline;
+  std::int64_t calls = 0;
+  double first_s = 0;  ///< the first call (the pipeline is built then)
+  double total_s = 0;  ///< all calls; slowest rank's time per call
+  double max_s = 0;
+};
+
+struct CatalystAdaptor::Impl {
+  Impl(const CaseConfig& c, MPI_Comm engine_comm, const fs::path& output_dir, std::ostream& l)
+      : config(c), insitu(*c.insitu), out(fs::absolute(output_dir)), log(l) {
+    created_s = wall_s();
+    MPI_Comm_dup(engine_comm, &comm);
+    MPI_Comm_rank(comm, &rank);
+    MPI_Comm_size(comm, &ranks);
+  }
+  ~Impl() { finish(); }
+
+  void start();
+  void output(const SimulationView& v, bool force);
+  void finish();
+  void report(double movies_s, const std::vector<std::string>& movie_lines);
+  std::string context() const { return config.source_path + ": [insitu]"; }
+  [[noreturn]] void fail_collectively(int failed_index, const std::string& my_error,
+                                      const std::string& when);
+
+  const CaseConfig& config;
+  InsituConfig insitu;
+  fs::path out;
+  std::ostream& log;
+  MPI_Comm comm = MPI_COMM_NULL;  // a duplicate of the engine's: Catalyst's traffic stays apart
+  int rank = 0;
+  int ranks = 1;
+
+  // Declared in the order they are set up; finish() tears them down in reverse.
+  std::unique_ptr<OffscreenDisplay> display;
+  std::unique_ptr<vtkMPICommunicatorOpaqueComm> opaque_comm;  // the processor keeps a pointer
+  vtkSmartPointer<vtkCPProcessor> processor;
+  std::vector<PipelineRun> pipelines;
+  VertexCells cells;
+
+  // Cadence.
+  double next_s = 0;
+  std::int64_t next_step = 0;
+  std::int64_t last_step = -1;
+  // This rank's time since the previous output, for the boxes' load.
+  double window_compute_s = 0;
+  double window_comm_s = 0;
+  std::int64_t window_steps = 0;
+
+  // Cost, wall seconds.
+  double created_s = 0;
+  double setup_s = 0;
+  double handover_s = 0;
+  double calls_s = 0;
+  double finalize_s = 0;
+  std::int64_t outputs = 0;
+  std::int64_t skipped_empty = 0;
+  bool finished = false;
+};
+
+void CatalystAdaptor::Impl::fail_collectively(int failed_index, const std::string& my_error,
+                                              const std::string& when) {
+  const PipelineRun& p = pipelines[static_cast<std::size_t>(failed_index)];
+  throw InputError(context() + " pipeline " + p.script.string() + " " + when + ": " +
+                   (my_error.empty() ? "a Python error on another rank" : my_error) +
+                   " (Python's traceback is above)");
+}
+
+void CatalystAdaptor::Impl::start() {
+  // Pipelines first: a missing script is reported before anything is started.
+  for (const std::string& name : insitu.pipelines) {
+    PipelineRun p;
+    const bool builtin =
+        std::find(std::begin(kBuiltins), std::end(kBuiltins), name) != std::end(kBuiltins);
+    p.script = builtin ? builtin_pipeline_dir() / (name + ".py") : fs::path(name);
+    p.script = fs::absolute(p.script).lexically_normal();
+    p.label = builtin ? name : p.script.filename().string();
+    p.builtin = builtin;
+    pipelines.push_back(std::move(p));
+  }
+  // Every rank looks (a file system need not be shared), and all stop together.
+  int missing = static_cast<int>(pipelines.size());
+  for (std::size_t i = 0; i < pipelines.size(); ++i) {
+    std::error_code ec;
+    if (!fs::is_regular_file(pipelines[i].script, ec)) {
+      missing = static_cast<int>(i);
+      break;
+    }
+  }
+  MPI_Allreduce(MPI_IN_PLACE, &missing, 1, MPI_INT, MPI_MIN, comm);
+  if (missing < static_cast<int>(pipelines.size())) {
+    const PipelineRun& p = pipelines[static_cast<std::size_t>(missing)];
+    throw InputError(context() + " pipelines: " + p.script.string() +
+                     (p.builtin ? " (the built-in pipeline \"" + p.label +
+                                      "\"; set GRAINFLOW_PIPELINE_DIR to the source "
+                                      "tree's pipelines/ directory)"
+                                : std::string()) +
+                     ": no such file (on rank 0 or another rank)");
+  }
+
+  display = std::make_unique<OffscreenDisplay>(GRAINFLOW_RENDER_BACKEND, insitu.image_size, out,
+                                               context(), comm);
+  if (rank == 0) {
+    log << "in-situ: ParaView Catalyst (legacy API), rendering via " << display->description()
+        << "; output in " << (out / "images").string() << " and " << (out / "extracts").string()
+        << std::endl;
+  }
+  // The scripts learn where to write and how large through the environment, set before they
+  // are imported.
+  setenv("GRAINFLOW_OUTPUT_DIR", out.c_str(), 1);
+  const std::string size =
+      std::to_string(insitu.image_size[0]) + "x" + std::to_string(insitu.image_size[1]);
+  setenv("GRAINFLOW_IMAGE_SIZE", size.c_str(), 1);
+  setenv("GRAINFLOW_CASE_NAME", config.name.c_str(), 1);
+
+  // VTK's informational messages (a filter saying what it did, on every call) would drown the
+  // progress lines; warnings and errors still show.
+  vtkLogger::SetStderrVerbosity(vtkLogger::VERBOSITY_WARNING);
+  opaque_comm = std::make_unique<vtkMPICommunicatorOpaqueComm>(&comm);
+  processor = vtkSmartPointer<vtkCPProcessor>::New();
+  int ok = processor->Initialize(*opaque_comm, out.c_str()) != 0 ? 1 : 0;
+  if (ok) ok = vtkPythonInterpreter::Initialize() ? 1 : 0;
+  if (ok) ok = vtkPythonInterpreter::RunSimpleString(kErrorHook) == 0 ? 1 : 0;
+  MPI_Allreduce(MPI_IN_PLACE, &ok, 1, MPI_INT, MPI_MIN, comm);
+  if (!ok) throw RunError("in-situ: ParaView Catalyst or its Python could not be initialised");
+
+  WorkingDirectory in_output(out);
+  const int none = static_cast<int>(pipelines.size());
+  int mine = none;  // the first script that failed here
+  std::string error;
+  for (std::size_t i = 0; i < pipelines.size() && mine == none; ++i) {
+    PipelineRun& p = pipelines[i];
+    unsetenv(kErrorVariable);
+    p.pipeline = vtkCPPythonPipeline::CreateAndInitializePipeline(p.script.c_str());
+    error = last_python_error();
+    if (!p.pipeline && error.empty()) error = "ParaView could not create a pipeline from it";
+    if (!error.empty()) mine = static_cast<int>(i);
+  }
+  int first = mine;
+  MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, comm);
+  if (first < none) fail_collectively(first, first == mine ? error : "", "failed to load");
+  setup_s = wall_s() - created_s;
+}
+
+void CatalystAdaptor::Impl::output(const SimulationView& v, bool force) {
+  const double t0 = wall_s();
+  RankLoad mine{};
+  const Box& box = v.decomposition.my_box();
+  for (int k = 0; k < 3; ++k) {
+    mine.lo[k] = box.lo[k];
+    mine.hi[k] = box.hi[k];
+  }
+  mine.particles = static_cast<double>(v.particles.n_local());
+  mine.contacts = static_cast<double>(v.contacts.particle_pairs + v.contacts.wall);
+  const double steps = static_cast<double>(window_steps);
+  mine.compute_time_s = window_steps > 0 ? window_compute_s / steps : v.compute_time_s;
+  mine.comm_time_s = window_steps > 0 ? window_comm_s / steps : v.comm_time_s;
+  window_compute_s = window_comm_s = 0;
+  window_steps = 0;
+  last_step = v.step;
+  constexpr int kDoubles = sizeof(RankLoad) / sizeof(double);
+  static_assert(sizeof(RankLoad) == kDoubles * sizeof(double));
+  std::vector<RankLoad> loads(static_cast<std::size_t>(ranks));
+  MPI_Allgather(&mine, kDoubles, MPI_DOUBLE, loads.data(), kDoubles, MPI_DOUBLE, comm);
+  double total = 0;
+  for (const RankLoad& l : loads) total += l.particles;
+  if (total == 0) {
+    // Empty ranks are fine, but ParaView 5.11 aborts compositing a render with no point on
+    // any rank (see DESIGN.md); every rank skips alike.
+    if (rank == 0 && skipped_empty == 0)
+      log << "in-situ: step " << v.step << ": no particles on any rank, Catalyst not called"
+          << std::endl;
+    ++skipped_empty;
+    handover_s += wall_s() - t0;
+    return;
+  }
+
+  vtkNew<vtkCPDataDescription> description;
+  description->SetTimeData(v.time_s, static_cast<vtkIdType>(v.step));
+  if (force) description->ForceOutputOn();
+  const std::pair<const char*, vtkSmartPointer<vtkPolyData>> channels[] = {
+      {kParticlesChannel, particles_dataset(v, rank, static_cast<std::int64_t>(total), cells)},
+      {kBoxesChannel, boxes_dataset(v, rank, loads)},
+      {kWallsChannel, walls_dataset(v, rank)}};
+  for (const auto& [name, data] : channels) {
+    description->AddInput(name);
+    description->GetInputDescriptionByName(name)->SetGrid(data);
+    // What vtkCPProcessor::CoProcess adds, for scripts and writers that look for it.
+    vtkNew<vtkStringArray> channel;
+    channel->SetName(vtkCPProcessor::GetInputArrayName());
+    channel->InsertNextValue(name);
+    data->GetFieldData()->AddArray(channel);
+    vtkNew<vtkDoubleArray> time;
+    time->SetName("TimeValue");
+    time->InsertNextValue(v.time_s);
+    data->GetFieldData()->AddArray(time);
+    data->GetInformation()->Set(vtkDataObject::DATA_TIME_STEP(), v.time_s);
+  }
+  const double t1 = wall_s();
+  handover_s += t1 - t0;
+
+  // The pipelines one by one (vtkCPProcessor::CoProcess would run them all and could not say
+  // which script failed). Per pipeline: ran, failed, seconds.
+  const std::size_t n = pipelines.size();
+  std::vector<double> status(3 * n, 0.0);
+  std::string error;
+  {
+    WorkingDirectory in_output(out);
+    for (std::size_t i = 0; i < n; ++i) {
+      PipelineRun& p = pipelines[i];
+      for (unsigned k = 0; k < description->GetNumberOfInputDescriptions(); ++k)
+        description->GetInputDescription(k)->Reset();
+      if (!force && !p.pipeline->RequestDataDescription(description)) continue;
+      unsetenv(kErrorVariable);
+      const double start = wall_s();
+      const int done = p.pipeline->CoProcess(description);
+      status[i] = 1;
+      status[2 * n + i] = wall_s() - start;
+      std::string e = last_python_error();
+      if (e.empty() && !done) e = "its CoProcess reported a failure";
+      if (!e.empty()) {
+        status[n + i] = 1;
+        if (error.empty()) error = e;
+      }
+    }
+  }
+  MPI_Allreduce(MPI_IN_PLACE, status.data(), static_cast<int>(status.size()), MPI_DOUBLE, MPI_MAX,
+                comm);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (status[n + i] > 0) {
+      std::ostringstream when;
+      when << "raised an error at step " << v.step << " (t = " << v.time_s << " s)";
+      fail_collectively(static_cast<int>(i), error, when.str());
+    }
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    if (status[i] == 0) continue;
+    PipelineRun& p = pipelines[i];
+    const double seconds = status[2 * n + i];
+    if (p.calls == 0) p.first_s = seconds;
+    ++p.calls;
+    p.total_s += seconds;
+    p.max_s = std::max(p.max_s, seconds);
+  }
+  ++outputs;
+  calls_s += wall_s() - t1;
+}
+
+void CatalystAdaptor::Impl::finish() {
+  if (finished) return;
+  finished = true;
+  const double t0 = wall_s();
+  int mpi_finalized = 0;
+  MPI_Finalized(&mpi_finalized);
+  {
+    WorkingDirectory in_output(out);
+    for (PipelineRun& p : pipelines) {
+      if (p.pipeline) p.pipeline->Finalize();
+      p.pipeline = nullptr;
+    }
+  }
+  if (processor) {
+    processor->Finalize();
+    processor = nullptr;
+  }
+  opaque_comm.reset();
+  if (comm != MPI_COMM_NULL && !mpi_finalized) MPI_Comm_free(&comm);
+  comm = MPI_COMM_NULL;
+  finalize_s = wall_s() - t0;
+}
+
+void CatalystAdaptor::Impl::report(double movies_s, const std::vector<std::string>& movie_lines) {
+  const double wall = wall_s() - created_s - movies_s;
+  const double insitu_s = setup_s + handover_s + calls_s + finalize_s;
+  const double percent = wall > 0 ? 100.0 * insitu_s / wall : 0.0;
+  std::ostringstream line;
+  line << std::setprecision(3) << "in-situ: " << outputs << " Catalyst calls, " << insitu_s
+       << " s = " << percent << " % of the " << wall << " s wall time since it started (set-up "
+       << setup_s << " s, data hand-over " << handover_s << " s, pipelines " << calls_s
+       << " s, finalise " << finalize_s << " s)";
+  for (const PipelineRun& p : pipelines) {
+    line << "; " << p.label << " ";
+    if (p.calls == 0) {
+      line << "never ran";
+      continue;
+    }
+    line << p.total_s / static_cast<double>(p.calls) << " s a call";
+    if (p.calls > 1)
+      line << " (first " << p.first_s << " s, then "
+           << (p.total_s - p.first_s) / static_cast<double>(p.calls - 1) << " s)";
+  }
+  log << line.str() << std::endl;
+  for (const std::string& m : movie_lines) log << "in-situ: " << m << std::endl;
+
+  std::ofstream json(out / "insitu.json");
+  json << std::setprecision(6) << "{\n"
+       << "  \"backend\": " << json_string(GRAINFLOW_RENDER_BACKEND) << ",\n"
+       << "  \"rendering\": " << json_string(display ? display->description() : "") << ",\n"
+       << "  \"ranks\": " << ranks << ",\n"
+       << "  \"image_size\": [" << insitu.image_size[0] << ", " << insitu.image_size[1] << "],\n"
+       << "  \"calls\": " << outputs << ",\n"
+       << "  \"skipped_empty\": " << skipped_empty << ",\n"
+       << "  \"setup_s\": " << setup_s << ",\n"
+       << "  \"handover_s\": " << handover_s << ",\n"
+       << "  \"pipelines_s\": " << calls_s << ",\n"
+       << "  \"finalize_s\": " << finalize_s << ",\n"
+       << "  \"insitu_s\": " << insitu_s << ",\n"
+       << "  \"wall_s\": " << wall << ",\n"
+       << "  \"insitu_fraction\": " << (wall > 0 ? insitu_s / wall : 0.0) << ",\n"
+       << "  \"movies_s\": " << movies_s << ",\n"
+       << "  \"pipelines\": [";
+  for (std::size_t i = 0; i < pipelines.size(); ++i) {
+    const PipelineRun& p = pipelines[i];
+    const double after_first =
+        p.calls > 1 ? (p.total_s - p.first_s) / static_cast<double>(p.calls - 1) : p.first_s;
+    json << (i ? "," : "") << "\n    {\"name\": " << json_string(p.label)
+         << ", \"script\": " << json_string(p.script.string()) << ", \"calls\": " << p.calls
+         << ", \"first_s\": " << p.first_s << ", \"mean_after_first_s\": " << after_first
+         << ", \"max_s\": " << p.max_s << "}";
+  }
+  json << "\n  ]\n}\n";
+}
+
+CatalystAdaptor::CatalystAdaptor(const CaseConfig& config, MPI_Comm comm,
+                                 const std::filesystem::path& output_dir, std::ostream& log) {
+  if (!config.insitu) throw std::logic_error("CatalystAdaptor needs a case with [insitu]");
+  impl_ = std::make_unique<Impl>(config, comm, output_dir, log);
+  impl_->start();  // on a throw, ~Impl tears down what was set up
+}
+
+CatalystAdaptor::~CatalystAdaptor() = default;
+
+void CatalystAdaptor::on_start(const SimulationView& v) {
+  Impl& m = *impl_;
+  if (m.insitu.interval_s) m.next_s = v.time_s + *m.insitu.interval_s;
+  if (m.insitu.interval_steps) m.next_step = v.step + *m.insitu.interval_steps;
+  m.output(v, false);
+}
+
+void CatalystAdaptor::on_step(const SimulationView& v) {
+  Impl& m = *impl_;
+  m.window_compute_s += v.compute_time_s;
+  m.window_comm_s += v.comm_time_s;
+  ++m.window_steps;
+  bool due = false;
+  if (m.insitu.interval_s) {
+    // As diagnostics.csv: a sample whenever the time reaches the next multiple of the interval.
+    due = v.time_s + 1e-12 >= m.next_s;
+    while (m.next_s <= v.time_s + 1e-12) m.next_s += *m.insitu.interval_s;
+  } else {
+    due = v.step >= m.next_step;
+    while (m.next_step <= v.step) m.next_step += *m.insitu.interval_steps;
+  }
+  if (due) m.output(v, false);
+}
+
+void CatalystAdaptor::on_finish(const SimulationView& v) {
+  Impl& m = *impl_;
+  if (v.step != m.last_step) m.output(v, true);
+  m.finish();
+  double movies_s = 0;
+  std::vector<std::string> movie_lines;
+  if (m.rank == 0) {
+    const double t0 = wall_s();
+    movie_lines = assemble_movies(m.out / "images", kMovieFps);
+    movies_s = wall_s() - t0;
+    m.report(movies_s, movie_lines);
+  }
+}
+
+}  // namespace grainflow::insitu
