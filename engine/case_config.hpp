@@ -96,7 +96,7 @@ struct DischargeConfig {
 };
 
 /// In-situ visualisation through ParaView Catalyst (insitu/): which pipelines, how often.
-/// The engine only carries it; a build without the in-situ layer refuses a case that asks.
+/// The engine only carries it; a build without the in-situ layer runs such a case with a note.
 struct InsituConfig {
   /// Built-in pipeline names ("layers", "decomposition", "extracts") or paths of the user's
   /// Catalyst scripts (*.py, resolved relative to the case file).
