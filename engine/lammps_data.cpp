@@ -78,7 +78,8 @@ class DataReader {
       return true;
     }
     if (b == "atom" && c == "types" && d.empty()) return true;
-    if (d.size() == 3 && d[1] == 'h' && d[2] == 'i' && c.size() == 3 && c[1] == 'l') return true;
+    for (const std::string axis : {"x", "y", "z"})  // box bounds: "lo hi xlo xhi"
+      if (c == axis + "lo" && d == axis + "hi") return true;
     return false;
   }
 
