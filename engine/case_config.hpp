@@ -106,6 +106,14 @@ struct InsituConfig {
   std::array<int, 2> image_size{1280, 720};    ///< pixels, width and height, for rendered images
 };
 
+/// The [neighbours] table: the Verlet list's skin.
+struct NeighbourConfig {
+  std::optional<double> skin_m;  ///< absent: kDefaultSkinFraction of the largest diameter
+};
+/// The default skin as a fraction of the largest diameter (chosen on the peers' windows,
+/// docs/performance.md).
+inline constexpr double kDefaultSkinFraction = 0.25;
+
 struct CaseConfig {
   std::string source_path;  ///< the file it was read from, for messages
   std::string name;
@@ -126,6 +134,7 @@ struct CaseConfig {
   std::vector<WallConfig> walls;
   OutputConfig output;
   DecompositionConfig decomposition;
+  NeighbourConfig neighbours;
   std::optional<DischargeConfig> discharge;  ///< absent: no discharge measurement
   std::optional<FillingConfig> filling;      ///< absent: time.end and fixed gate times
   std::optional<InsituConfig> insitu;        ///< absent: no in-situ visualisation

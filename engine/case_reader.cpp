@@ -903,7 +903,7 @@ CaseConfig read_case_file(const std::filesystem::path& path) {
   const toml::value root = parse_file(path, file);
   const TableReader top(Field{root, "", file, false},
                         {"case", "time", "domain", "physics", "materials", "particles", "output",
-                         "decomposition", "walls", "discharge", "filling", "insitu"});
+                         "decomposition", "neighbours", "walls", "discharge", "filling", "insitu"});
   CaseConfig c;
   c.source_path = file;
   c.name = top.table("case", {"name"}).get("name", Text{});
@@ -944,6 +944,8 @@ CaseConfig read_case_file(const std::filesystem::path& path) {
           top.optional_table("decomposition", {"mode", "axis", "grid", "threshold_percent",
                                                "check_interval_steps", "cost", "reproducible"}))
     c.decomposition = read_decomposition(*decomposition, c);
+  if (const auto neighbours = top.optional_table("neighbours", {"skin"}))
+    c.neighbours.skin_m = neighbours->get("skin", Number{kNonNegative, "m"});
   if (const auto discharge = top.optional_table(
           "discharge",
           {"plane_z", "orifice_side", "orifice_diameter", "interval", "packing_fraction"}))

@@ -20,6 +20,7 @@
 
 #include "engine/communicator.hpp"
 #include "engine/errors.hpp"
+#include "engine/particle_fields.hpp"
 
 namespace grainflow {
 
@@ -290,25 +291,22 @@ void read_rows(hid_t dataset, const std::string& path, T* data, const Rows& rows
         kReading, "cannot read dataset " + path);
 }
 
-// Calls f(name, array) for every per-particle array a checkpoint holds, in file order.
+// Calls f(name, array) for every per-particle array a checkpoint holds, in file order: the
+// field table's kCheckpoint fields (engine/particle_fields). A store that does not keep Gear's
+// derivatives (velocity Verlet) writes zeros for them.
 template <class Store, class F>
 void for_each_array(Store& s, F&& f) {
-  f("id", s.id);
-  f("radius", s.radius);
-  f("mass", s.mass);
-  f("inertia", s.inertia);
-  f("layer", s.layer);
-  f("x", s.x);
-  f("v", s.v);
-  f("a", s.a);
-  f("x3", s.x3);
-  f("x4", s.x4);
-  f("x5", s.x5);
-  f("w", s.w);
-  f("dw", s.dw);
-  f("w3", s.w3);
-  f("w4", s.w4);
-  f("w5", s.w5);
+  for_each_field(kCheckpoint, [&](const auto& field) {
+    using T = typename std::decay_t<decltype(field)>::value_type;
+    if (s.holds_gear_derivatives() || !field.carried_by(kGearOnly)) {
+      f(field.name, s.*(field.member));
+    } else if constexpr (std::is_const_v<Store>) {
+      const std::vector<T> zeros(s.n_local(), zero_value<T>());
+      f(field.name, zeros);
+    } else {
+      throw std::logic_error("read_checkpoint needs a store that keeps Gear's derivatives");
+    }
+  });
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -443,15 +441,17 @@ std::uint64_t mix(std::uint64_t h, const std::string& s) {
   return h;
 }
 
+std::uint64_t mix(std::uint64_t h, std::int32_t v) {
+  return mix(h, static_cast<std::uint64_t>(static_cast<std::uint32_t>(v)));
+}
+
 std::uint64_t particle_hash(const ParticleStore& s, std::size_t i) {
   std::uint64_t h = 0x67726169'6e666c6full;  // "grainflo"
-  h = mix(h, s.id[i]);
-  h = mix(h, s.radius[i]);
-  h = mix(h, s.mass[i]);
-  h = mix(h, s.inertia[i]);
-  h = mix(h, static_cast<std::uint64_t>(static_cast<std::uint32_t>(s.layer[i])));
-  for (const auto* f : {&s.x, &s.v, &s.a, &s.x3, &s.x4, &s.x5, &s.w, &s.dw, &s.w3, &s.w4, &s.w5})
-    h = mix(h, (*f)[i]);
+  for_each_field(kCheckpoint, [&](const auto& field) {
+    using T = typename std::decay_t<decltype(field)>::value_type;
+    const bool stored = s.holds_gear_derivatives() || !field.carried_by(kGearOnly);
+    h = mix(h, stored ? (s.*(field.member))[i] : zero_value<T>());
+  });
   h = mix(h, static_cast<std::uint64_t>(s.history.count(i)));
   for (const std::uint64_t key : s.history.partners(i)) h = mix(h, key);
   for (const Vec3& spring : s.history.springs(i)) h = mix(h, spring);
@@ -866,14 +866,7 @@ CheckpointMeta read_checkpoint(const std::filesystem::path& path, ParticleStore&
                  dxpl = collective_transfer(kReading);
                  read_rows(counts_set.get(), "contacts/count", counts.data(), particles,
                            dxpl.get());
-                 for (std::size_t i = 0; i < counts.size(); ++i) {
-                   if (counts[i] > ContactHistory::kSlots)
-                     throw Refusal(std::string(kReading) + "particle " +
-                                   std::to_string(particles.offset + i) + " has " +
-                                   std::to_string(counts[i]) + " contacts, at most " +
-                                   std::to_string(ContactHistory::kSlots) + " fit");
-                   m_local += counts[i];
-                 }
+                 for (const std::uint8_t count : counts) m_local += count;
                }),
                comm));
   const std::uint64_t m_total = sum_all(m_local, comm);

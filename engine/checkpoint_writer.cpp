@@ -16,6 +16,7 @@ void save_checkpoint(const std::filesystem::path& file, const SimulationView& vi
   meta.time_s = view.time_s;
   meta.settled_time_s = settled_time_s;
   meta.parameters = parameters_of(view.config);
+  if (view.store_history) view.store_history();
   write_checkpoint(file, std::move(meta), view.particles, view.comm);
 }
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <span>
 #include <string>
 #include <utility>
 
@@ -13,6 +14,7 @@ namespace grainflow {
 namespace {
 // Wall contacts of one particle this step, for removing duplicates on shared edges.
 struct WallTouch {
+  std::uint32_t candidate;  // index into the particle's wall candidates
   std::uint32_t wall;
   WallPoint at;
   double distance2;  // m^2, centre to contact point
@@ -43,12 +45,14 @@ int remove_duplicate_touches(std::array<WallTouch, kMaxWallTouches>& touches, in
   return kept;
 }
 // The walls particle i touches, nearest first, each contact once.
-int collect_wall_touches(const ParticleStore& p, std::size_t i, const CellGrid& grid,
-                         const WallIndex& index, const std::vector<PolygonWall>& walls, double t_s,
+int collect_wall_touches(const ParticleStore& p, std::size_t i,
+                         std::span<const WallCandidate> candidates,
+                         const std::vector<PolygonWall>& walls, double t_s,
                          std::array<WallTouch, kMaxWallTouches>& touches) {
   int n = 0;
   const double r = p.radius[i];
-  for (const std::uint32_t k : index.near(grid.cell_of(i))) {
+  for (std::uint32_t c = 0; c < candidates.size(); ++c) {
+    const std::uint32_t k = candidates[c].wall;
     if (!walls[k].present_at(t_s)) continue;
     const WallPoint wp = walls[k].closest_point(p.x[i]);
     const double d2 = (p.x[i] - wp.point).squaredNorm();
@@ -56,7 +60,7 @@ int collect_wall_touches(const ParticleStore& p, std::size_t i, const CellGrid& 
     if (n == kMaxWallTouches)
       throw RunError("particle " + std::to_string(p.id[i]) + " touches more than " +
                      std::to_string(kMaxWallTouches) + " walls at once");
-    touches[n++] = {k, wp, d2};
+    touches[n++] = {c, k, wp, d2};
   }
   return remove_duplicate_touches(touches, n, walls, r);
 }
@@ -64,21 +68,15 @@ int collect_wall_touches(const ParticleStore& p, std::size_t i, const CellGrid& 
 }  // namespace
 
 ContactForces::ContactForces(HertzMindlin particle_law, HertzMindlin wall_law, Vec3 gravity,
-                             const std::vector<PolygonWall>& walls, const WallIndex& wall_index,
-                             bool reproducible)
-    : particle_law_(particle_law),
-      wall_law_(wall_law),
-      gravity_(gravity),
-      walls_(walls),
-      wall_index_(wall_index),
-      reproducible_(reproducible) {}
+                             const std::vector<PolygonWall>& walls)
+    : particle_law_(particle_law), wall_law_(wall_law), gravity_(gravity), walls_(walls) {}
 
-ContactCounts ContactForces::compute(ParticleStore& p, const CellGrid& grid, double t_s,
-                                     double dt_s) {
+ContactCounts ContactForces::compute(ParticleStore& p, NeighborList& list, double t_s,
+                                     double dt_s) const {
   add_gravity(p);
   ContactCounts counts;
-  counts.particle_pairs = add_pair_forces(p, grid, dt_s);
-  counts.wall = add_wall_forces(p, grid, t_s, dt_s);
+  counts.particle_pairs = add_pair_forces(p, list, dt_s);
+  counts.wall = add_wall_forces(p, list, t_s, dt_s);
   return counts;
 }
 
@@ -90,28 +88,26 @@ void ContactForces::add_gravity(ParticleStore& p) const {
   }
 }
 
-std::int64_t ContactForces::add_pair_forces(ParticleStore& p, const CellGrid& grid, double dt_s) {
+std::int64_t ContactForces::add_pair_forces(ParticleStore& p, NeighborList& list,
+                                            double dt_s) const {
   const std::size_t n_local = p.n_local();
-  // Phase 1, a tight loop: most candidates do not touch.
-  touching_.clear();
-  grid.for_each_candidate_pair([&](std::uint32_t a, std::uint32_t b) {
-    const double r_sum = p.radius[a] + p.radius[b];
-    if ((p.x[a] - p.x[b]).squaredNorm() < r_sum * r_sum && (a < n_local || b < n_local))
-      touching_.push_back({a, b});
-  });
-  if (reproducible_) sort_touching_by_ids(p);
-  // Phase 2: the contact law on touching pairs. A pair across a subdomain boundary is counted
-  // where its owner (the smaller id) is local.
   std::int64_t owned_pairs = 0;
-  for (const auto& [a, b] : touching_) {
-    // Canonical orientation: i has the smaller global id.
-    const std::size_t i = p.id[a] < p.id[b] ? a : b;
-    const std::size_t j = i == a ? b : a;
+  for (NeighborPair& pair : list.pairs()) {
+    const std::size_t i = pair.i, j = pair.j;
     const Vec3 d = p.x[i] - p.x[j];
     const double r_sum = p.radius[i] + p.radius[j];
-    const double dist = d.norm();
+    const double dist2 = d.squaredNorm();
+    // Most pairs of the list do not touch; a contact that ended forgets its spring.
+    if (dist2 >= r_sum * r_sum) {
+      pair.slot = kNoSpring;
+      continue;
+    }
+    const double dist = std::sqrt(dist2);
     // d^2 < r_sum^2 can still round to dist >= r_sum: no overlap, no contact.
-    if (dist >= r_sum) continue;
+    if (dist >= r_sum) {
+      pair.slot = kNoSpring;
+      continue;
+    }
     if (dist == 0)
       throw RunError("particles " + std::to_string(p.id[i]) + " and " + std::to_string(p.id[j]) +
                      " have coincident centres");
@@ -124,15 +120,13 @@ std::int64_t ContactForces::add_pair_forces(ParticleStore& p, const CellGrid& gr
     c.effective_radius_m = p.radius[i] * p.radius[j] / r_sum;
     c.effective_mass_kg = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]);
 
-    const bool i_local = i < n_local;
-    // The owner (smaller id) keeps the spring; a ghost owner's spring is read, not written.
-    Vec3 ghost_spring;
-    Vec3& spring = i_local ? p.history.spring(i, p.id[j], p.id[i])
-                           : (ghost_spring = p.history.find(i, p.id[j]));
-    const ContactForce f = particle_law_.evaluate(c, spring, dt_s);
+    // Every rank that sees the pair keeps its own copy of the spring, advanced identically.
+    if (pair.slot == kNoSpring) pair.slot = list.new_spring();
+    const ContactForce f = particle_law_.evaluate(c, list.spring(pair.slot), dt_s);
     const Vec3 force = f.total(c.normal);
     const Vec3 n_x_ft = c.normal.cross(f.tangential);
-    if (i_local) {
+    // A pair across a subdomain boundary is counted where its owner (the smaller id) is local.
+    if (i < n_local) {
       p.force[i] += force;
       p.torque[i] -= arm_i * n_x_ft;
       ++p.contacts[i];
@@ -147,23 +141,14 @@ std::int64_t ContactForces::add_pair_forces(ParticleStore& p, const CellGrid& gr
   return owned_pairs;
 }
 
-void ContactForces::sort_touching_by_ids(const ParticleStore& p) {
-  // Pairs in lexicographic order of (smaller id, larger id): then every particle meets its
-  // partners in increasing id order, its partners below it first, then those above.
-  const auto key = [&](const std::pair<std::uint32_t, std::uint32_t>& pair) {
-    const std::uint64_t u = p.id[pair.first], w = p.id[pair.second];
-    return std::pair{std::min(u, w), std::max(u, w)};
-  };
-  std::sort(touching_.begin(), touching_.end(),
-            [&](const auto& l, const auto& r) { return key(l) < key(r); });
-}
-
-std::int64_t ContactForces::add_wall_forces(ParticleStore& p, const CellGrid& grid, double t_s,
+std::int64_t ContactForces::add_wall_forces(ParticleStore& p, NeighborList& list, double t_s,
                                             double dt_s) const {
   std::int64_t touches_total = 0;
   std::array<WallTouch, kMaxWallTouches> touches;
   for (std::size_t i = 0; i < p.n_local(); ++i) {
-    const int n_touch = collect_wall_touches(p, i, grid, wall_index_, walls_, t_s, touches);
+    const std::span<WallCandidate> candidates = list.walls_of(i);
+    if (candidates.empty()) continue;
+    const int n_touch = collect_wall_touches(p, i, candidates, walls_, t_s, touches);
     for (int s = 0; s < n_touch; ++s) {
       const WallTouch& t = touches[s];
       const double r = p.radius[i];
@@ -177,12 +162,19 @@ std::int64_t ContactForces::add_wall_forces(ParticleStore& p, const CellGrid& gr
       c.relative_velocity = p.v[i] + c.normal.cross(dist * p.w[i]);
       c.effective_radius_m = r;
       c.effective_mass_kg = p.mass[i];
-      Vec3& spring = p.history.spring(i, wall_key(t.wall), p.id[i]);
-      const ContactForce f = wall_law_.evaluate(c, spring, dt_s);
+      std::int32_t& slot = candidates[t.candidate].slot;
+      if (slot == kNoSpring) slot = list.new_spring();
+      const ContactForce f = wall_law_.evaluate(c, list.spring(slot), dt_s);
       p.force[i] += f.total(c.normal);
       p.torque[i] -= dist * c.normal.cross(f.tangential);
       ++p.contacts[i];
       ++touches_total;
+    }
+    // Walls not touched (or touched at a point another wall already holds) forget their spring.
+    for (std::uint32_t c = 0; c < candidates.size(); ++c) {
+      bool touched = false;
+      for (int s = 0; s < n_touch && !touched; ++s) touched = touches[s].candidate == c;
+      if (!touched) candidates[c].slot = kNoSpring;
     }
   }
   return touches_total;

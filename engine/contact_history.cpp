@@ -15,108 +15,108 @@ constexpr std::size_t kEntryBytes = sizeof(std::uint64_t) + sizeof(Vec3);
 static_assert(sizeof(Vec3) == 3 * sizeof(double), "springs are copied as packed doubles");
 }  // namespace
 
-std::uint32_t ContactHistory::take_block() {
-  std::uint32_t b = 0;
-  if (!free_.empty()) {
-    b = free_.back();
-    free_.pop_back();
-  } else {
-    if (count_.size() >= std::numeric_limits<std::uint32_t>::max())
-      throw RunError("contact history: too many particles for 32-bit block indices");
-    b = static_cast<std::uint32_t>(count_.size());
-    count_.push_back(0);
-    marked_.push_back(0);
-    partner_.resize(partner_.size() + kSlots, 0);
-    spring_.resize(spring_.size() + kSlots, Vec3::Zero());
-  }
-  count_[b] = 0;
-  marked_[b] = 0;
-  return b;
-}
-
 void ContactHistory::resize(std::size_t n) {
-  const std::size_t old = block_.size();
-  // Freed last to first, so that particles appended next get their blocks back in order.
-  for (std::size_t i = old; i > n; --i) free_.push_back(block_[i - 1]);
-  block_.resize(n);
-  for (std::size_t i = old; i < n; ++i) block_[i] = take_block();
+  for (std::size_t i = n; i < count_.size(); ++i) live_ -= count_[i];
+  start_.resize(n, 0);
+  count_.resize(n, 0);
 }
 
-Vec3& ContactHistory::spring(std::size_t i, std::uint64_t partner, std::uint64_t owner_id) {
-  const std::uint32_t b = block_[i];
-  const std::size_t base = std::size_t{b} * kSlots;
-  const int n = count_[b];
-  for (int k = 0; k < n; ++k) {
-    if (partner_[base + k] == partner) {
-      marked_[b] |= static_cast<std::uint16_t>(1u << k);
-      return spring_[base + k];
-    }
+const Vec3* ContactHistory::find(std::size_t i, std::uint64_t partner) const {
+  const std::uint32_t s = start_[i];
+  for (std::uint32_t k = s; k < s + count_[i]; ++k)
+    if (partner_[k] == partner) return &spring_[k];
+  return nullptr;
+}
+
+std::uint32_t ContactHistory::reserve_run(std::size_t i, std::size_t n) {
+  if (n > static_cast<std::size_t>(kMaxEntries))
+    throw RunError("a particle owns " + std::to_string(n) + " contacts at once; at most " +
+                   std::to_string(kMaxEntries) + " fit (overlaps are far too large)");
+  const std::size_t old = count_[i];
+  live_ = live_ - old + n;
+  // Shrinking or equal: in place. Growing: a new run at the end; the old one goes stale.
+  if (n <= old) {
+    count_[i] = static_cast<std::uint8_t>(n);
+    return start_[i];
   }
-  if (n == kSlots)
-    throw RunError("particle " + std::to_string(owner_id) + " owns more than " +
-                   std::to_string(kSlots) + " contacts at once (overlaps are far too large)");
-  partner_[base + n] = partner;
-  spring_[base + n] = Vec3::Zero();
-  marked_[b] |= static_cast<std::uint16_t>(1u << n);
-  count_[b] = static_cast<std::uint8_t>(n + 1);
-  return spring_[base + n];
+  count_[i] = 0;
+  if (partner_.size() > 2 * live_ + 1024) compact();
+  if (partner_.size() + n > std::numeric_limits<std::uint32_t>::max())
+    throw RunError("contact history: more than 4e9 entries on one rank");
+  start_[i] = static_cast<std::uint32_t>(partner_.size());
+  count_[i] = static_cast<std::uint8_t>(n);
+  partner_.resize(partner_.size() + n);
+  spring_.resize(spring_.size() + n, Vec3::Zero());
+  return start_[i];
 }
 
-Vec3 ContactHistory::find(std::size_t i, std::uint64_t partner) const {
-  const std::uint32_t b = block_[i];
-  const std::size_t base = std::size_t{b} * kSlots;
-  for (int k = 0; k < count_[b]; ++k)
-    if (partner_[base + k] == partner) return spring_[base + k];
-  return Vec3::Zero();
-}
-
-void ContactHistory::drop_unmarked(std::size_t n) {
-  for (std::size_t i = 0; i < n; ++i) {
-    const std::uint32_t b = block_[i];
-    const std::size_t base = std::size_t{b} * kSlots;
-    int kept = 0;
-    for (int k = 0; k < count_[b]; ++k) {
-      if (marked_[b] & (1u << k)) {
-        partner_[base + kept] = partner_[base + k];
-        spring_[base + kept] = spring_[base + k];
-        ++kept;
-      }
-    }
-    count_[b] = static_cast<std::uint8_t>(kept);
-    marked_[b] = 0;
+void ContactHistory::compact() {
+  std::vector<std::uint64_t> partners;
+  std::vector<Vec3> springs;
+  partners.reserve(live_ + live_ / 4);
+  springs.reserve(live_ + live_ / 4);
+  for (std::size_t i = 0; i < count_.size(); ++i) {
+    const std::uint32_t s = start_[i];
+    start_[i] = static_cast<std::uint32_t>(partners.size());
+    partners.insert(partners.end(), partner_.begin() + s, partner_.begin() + s + count_[i]);
+    springs.insert(springs.end(), spring_.begin() + s, spring_.begin() + s + count_[i]);
   }
-}
-
-void ContactHistory::copy_particle(std::size_t dst, const ContactHistory& from, std::size_t src) {
-  if (&from == this && dst == src) return;
-  set(dst, from.partners(src), from.springs(src));
+  partner_.swap(partners);
+  spring_.swap(springs);
 }
 
 void ContactHistory::set(std::size_t i, std::span<const std::uint64_t> partners,
                          std::span<const Vec3> springs) {
-  if (partners.size() > kSlots || springs.size() != partners.size())
-    throw RunError("contact history of one particle holds " + std::to_string(partners.size()) +
-                   " entries; at most " + std::to_string(kSlots) + " fit");
-  const std::size_t n = partners.size();
-  const std::uint32_t b = block_[i];
-  const auto base = static_cast<std::ptrdiff_t>(std::size_t{b} * kSlots);
-  std::copy_n(partners.begin(), n, partner_.begin() + base);
-  std::copy_n(springs.begin(), n, spring_.begin() + base);
-  count_[b] = static_cast<std::uint8_t>(n);
-  marked_[b] = 0;
+  if (springs.size() != partners.size())
+    throw std::logic_error("ContactHistory::set: partners and springs differ in length");
+  const std::uint32_t s = reserve_run(i, partners.size());
+  std::copy(partners.begin(), partners.end(), partner_.begin() + s);
+  std::copy(springs.begin(), springs.end(), spring_.begin() + s);
+}
+
+void ContactHistory::copy_particle(std::size_t dst, const ContactHistory& from, std::size_t src) {
+  if (&from == this && dst == src) return;
+  // Copied out first: the source run may move when the destination's grows.
+  const std::vector<std::uint64_t> partners(from.partners(src).begin(), from.partners(src).end());
+  const std::vector<Vec3> springs(from.springs(src).begin(), from.springs(src).end());
+  set(dst, partners, springs);
+}
+
+void ContactHistory::clear_entries() {
+  std::fill(count_.begin(), count_.end(), 0);
+  std::fill(start_.begin(), start_.end(), 0);
+  partner_.clear();
+  spring_.clear();
+  live_ = 0;
 }
 
 void ContactHistory::remove(std::span<const std::uint8_t> keep) {
-  if (keep.size() != block_.size())
+  if (keep.size() != count_.size())
     throw std::logic_error("ContactHistory::remove needs one flag per particle");
   std::size_t k = 0;
   for (std::size_t i = 0; i < keep.size(); ++i) {
-    if (keep[i])
-      block_[k++] = block_[i];
-    else
-      free_.push_back(block_[i]);
+    if (keep[i]) {
+      start_[k] = start_[i];
+      count_[k++] = count_[i];
+    } else {
+      live_ -= count_[i];
+    }
   }
-  block_.resize(k);
+  start_.resize(k);
+  count_.resize(k);
+}
+
+void ContactHistory::permute(std::span<const std::size_t> order) {
+  if (order.size() != count_.size())
+    throw std::logic_error("ContactHistory::permute needs one index per particle");
+  std::vector<std::uint32_t> start(order.size());
+  std::vector<std::uint8_t> count(order.size());
+  for (std::size_t k = 0; k < order.size(); ++k) {
+    start[k] = start_[order[k]];
+    count[k] = count_[order[k]];
+  }
+  start_.swap(start);
+  count_.swap(count);
 }
 
 std::size_t ContactHistory::packed_size(std::size_t i, bool particles_only) const {
@@ -129,25 +129,18 @@ std::size_t ContactHistory::packed_size(std::size_t i, bool particles_only) cons
 }
 
 std::size_t ContactHistory::pack(std::size_t i, std::byte* out, bool particles_only) const {
-  const std::size_t base = this->base(i);
-  const std::size_t n = static_cast<std::size_t>(count(i));
-  std::byte* const keys = out + 1;
-  std::size_t kept = n;
-  if (!particles_only) {
-    std::memcpy(keys, &partner_[base], n * sizeof(std::uint64_t));
-    std::memcpy(keys + n * sizeof(std::uint64_t), spring_[base].data(), n * sizeof(Vec3));
-  } else {
-    kept = 0;
-    for (std::size_t k = 0; k < n; ++k) kept += (partner_[base + k] & kWallKeyBit) == 0;
-    std::byte* key_out = keys;
-    std::byte* spring_out = keys + kept * sizeof(std::uint64_t);
-    for (std::size_t k = 0; k < n; ++k) {
-      if (partner_[base + k] & kWallKeyBit) continue;
-      std::memcpy(key_out, &partner_[base + k], sizeof(std::uint64_t));
-      std::memcpy(spring_out, spring_[base + k].data(), sizeof(Vec3));
-      key_out += sizeof(std::uint64_t);
-      spring_out += sizeof(Vec3);
-    }
+  const auto keys = partners(i);
+  const auto values = springs(i);
+  std::byte* key_out = out + 1;
+  std::size_t kept = 0;
+  for (std::size_t k = 0; k < keys.size(); ++k) kept += !particles_only || !(keys[k] & kWallKeyBit);
+  std::byte* spring_out = key_out + kept * sizeof(std::uint64_t);
+  for (std::size_t k = 0; k < keys.size(); ++k) {
+    if (particles_only && (keys[k] & kWallKeyBit)) continue;
+    std::memcpy(key_out, &keys[k], sizeof(std::uint64_t));
+    std::memcpy(spring_out, values[k].data(), sizeof(Vec3));
+    key_out += sizeof(std::uint64_t);
+    spring_out += sizeof(Vec3);
   }
   const auto count = static_cast<std::uint8_t>(kept);
   std::memcpy(out, &count, 1);
@@ -157,17 +150,17 @@ std::size_t ContactHistory::pack(std::size_t i, std::byte* out, bool particles_o
 std::size_t ContactHistory::unpack(std::size_t i, const std::byte* in) {
   std::uint8_t count = 0;
   std::memcpy(&count, in, 1);
-  if (count > kSlots)
-    throw RunError("contact history message holds " + std::to_string(count) +
-                   " entries for one particle; at most " + std::to_string(kSlots) + " fit");
-  const std::uint32_t b = block_[i];
-  const std::size_t base = std::size_t{b} * kSlots;
+  const std::uint32_t s = reserve_run(i, count);
   const std::size_t n = count;
-  std::memcpy(&partner_[base], in + 1, n * sizeof(std::uint64_t));
-  std::memcpy(spring_[base].data(), in + 1 + n * sizeof(std::uint64_t), n * sizeof(Vec3));
-  count_[b] = count;
-  marked_[b] = 0;
+  if (n == 0) return 1;
+  std::memcpy(&partner_[s], in + 1, n * sizeof(std::uint64_t));
+  std::memcpy(spring_[s].data(), in + 1 + n * sizeof(std::uint64_t), n * sizeof(Vec3));
   return 1 + n * kEntryBytes;
+}
+
+std::size_t ContactHistory::memory_bytes() const {
+  return start_.capacity() * sizeof(std::uint32_t) + count_.capacity() +
+         partner_.capacity() * sizeof(std::uint64_t) + spring_.capacity() * sizeof(Vec3);
 }
 
 }  // namespace grainflow

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "engine/errors.hpp"
+#include "engine/particle_fields.hpp"
 
 namespace grainflow {
 
@@ -14,97 +15,65 @@ namespace {
 
 static_assert(sizeof(Vec3) == 3 * sizeof(double), "Vec3 must be three packed doubles");
 
-// Tags: one for migration, then four per axis for the halo (sizes and data, each up and down).
+// Tags: one for migration, then four per axis for the ghost build (sizes and data, each up
+// and down), then two per axis for the ghost update.
 constexpr int kTagMigrate = 0x4700;
 constexpr int kTagHaloBase = 0x4710;
+constexpr int kTagUpdateBase = 0x4730;
 constexpr int halo_tag(int axis, int purpose) {
   return kTagHaloBase + 4 * axis + 2 * purpose;
 }
 
-// Everything a migrating particle carries besides its scalars and history.
-constexpr std::array<std::vector<Vec3> ParticleStore::*, 11> kMigrantVectors = {
-    &ParticleStore::x,  &ParticleStore::v,  &ParticleStore::a, &ParticleStore::x3,
-    &ParticleStore::x4, &ParticleStore::x5, &ParticleStore::w, &ParticleStore::dw,
-    &ParticleStore::w3, &ParticleStore::w4, &ParticleStore::w5};
-constexpr std::array<std::vector<Vec3> ParticleStore::*, 3> kGhostVectors = {
-    &ParticleStore::x, &ParticleStore::v, &ParticleStore::w};
-
-// id, radius, mass, inertia, layer, contacts; then the vectors; then the history.
-constexpr std::size_t kMigrantFixedBytes = sizeof(std::uint64_t) + 3 * sizeof(double) +
-                                           2 * sizeof(std::int32_t) +
-                                           kMigrantVectors.size() * sizeof(Vec3);
-// id, radius, mass, inertia, layer; then x, v, w; then the particle-partner history.
-constexpr std::size_t kGhostFixedBytes = sizeof(std::uint64_t) + 3 * sizeof(double) +
-                                         sizeof(std::int32_t) + kGhostVectors.size() * sizeof(Vec3);
-
 template <class T>
 std::byte* put(std::byte* out, const T& value) {
-  std::memcpy(out, &value, sizeof(T));
+  std::memcpy(static_cast<void*>(out), static_cast<const void*>(&value), sizeof(T));
   return out + sizeof(T);
-}
-std::byte* put_vec(std::byte* out, const Vec3& value) {
-  std::memcpy(out, value.data(), sizeof(Vec3));
-  return out + sizeof(Vec3);
 }
 template <class T>
 const std::byte* get(const std::byte* in, T& value) {
-  std::memcpy(&value, in, sizeof(T));
+  std::memcpy(static_cast<void*>(&value), static_cast<const void*>(in), sizeof(T));
   return in + sizeof(T);
 }
-const std::byte* get_vec(const std::byte* in, Vec3& value) {
-  std::memcpy(value.data(), in, sizeof(Vec3));
-  return in + sizeof(Vec3);
+
+// Particle i's fields of one kind of traffic, in table order (engine/particle_fields).
+std::byte* put_fields(const ParticleStore& p, std::size_t i, unsigned traffic, std::byte* o) {
+  for_each_stored(p, traffic, [&](const auto&, const auto& array) { o = put(o, array[i]); });
+  return o;
+}
+const std::byte* get_fields(ParticleStore& p, std::size_t i, unsigned traffic, const std::byte* c) {
+  for_each_stored(p, traffic, [&](const auto&, auto& array) { c = get(c, array[i]); });
+  return c;
 }
 
+std::size_t fixed_bytes(const ParticleStore& p, unsigned traffic) {
+  return field_bytes(traffic, p.holds_gear_derivatives());
+}
+
+// A migrant carries its whole history; a ghost only the springs it owns with particles.
 std::size_t migrant_size(const ParticleStore& p, std::size_t i) {
-  return kMigrantFixedBytes + p.history.packed_size(i, false);
+  return fixed_bytes(p, kMigrate) + p.history.packed_size(i, false);
 }
 std::size_t ghost_size(const ParticleStore& p, std::size_t i) {
-  return kGhostFixedBytes + p.history.packed_size(i, true);
-}
-
-// What migrants and ghosts both carry first: id, radius, mass, inertia, layer.
-std::byte* put_identity(const ParticleStore& p, std::size_t i, std::byte* o) {
-  o = put(o, p.id[i]);
-  o = put(o, p.radius[i]);
-  o = put(o, p.mass[i]);
-  o = put(o, p.inertia[i]);
-  return put(o, p.layer[i]);
-}
-const std::byte* get_identity(ParticleStore& p, std::size_t i, const std::byte* c) {
-  c = get(c, p.id[i]);
-  c = get(c, p.radius[i]);
-  c = get(c, p.mass[i]);
-  c = get(c, p.inertia[i]);
-  return get(c, p.layer[i]);
+  return fixed_bytes(p, kGhostBuild) + p.history.packed_size(i, true);
 }
 
 std::size_t pack_migrant(const ParticleStore& p, std::size_t i, std::byte* out) {
-  std::byte* o = put_identity(p, i, out);
-  o = put(o, p.contacts[i]);
-  for (const auto field : kMigrantVectors) o = put_vec(o, (p.*field)[i]);
+  std::byte* o = put_fields(p, i, kMigrate, out);
   o += p.history.pack(i, o, false);
   return static_cast<std::size_t>(o - out);
 }
-
 std::size_t unpack_migrant(ParticleStore& p, std::size_t i, const std::byte* in) {
-  const std::byte* c = get_identity(p, i, in);
-  c = get(c, p.contacts[i]);
-  for (const auto field : kMigrantVectors) c = get_vec(c, (p.*field)[i]);
+  const std::byte* c = get_fields(p, i, kMigrate, in);
   c += p.history.unpack(i, c);
   return static_cast<std::size_t>(c - in);
 }
-
 std::size_t pack_ghost(const ParticleStore& p, std::size_t i, std::byte* out) {
-  std::byte* o = put_identity(p, i, out);
-  for (const auto field : kGhostVectors) o = put_vec(o, (p.*field)[i]);
+  std::byte* o = put_fields(p, i, kGhostBuild, out);
   o += p.history.pack(i, o, true);
   return static_cast<std::size_t>(o - out);
 }
-
 std::size_t unpack_ghost(ParticleStore& p, std::size_t i, const std::byte* in) {
-  const std::byte* c = get_identity(p, i, in);
-  for (const auto field : kGhostVectors) c = get_vec(c, (p.*field)[i]);
+  const std::byte* c = get_fields(p, i, kGhostBuild, in);
   c += p.history.unpack(i, c);
   return static_cast<std::size_t>(c - in);
 }
@@ -218,67 +187,104 @@ std::int64_t Exchange::migrate(ParticleStore& p, const Decomposition& d) {
   const std::size_t first = p.append_locals(arriving);
   wait_all();
   // recv_ is ordered by source rank, so the arrivals' order does not depend on timing.
-  unpack_all(p, first, arriving, recv_, kMigrantFixedBytes + 1, unpack_migrant, "migration");
+  unpack_all(p, first, arriving, recv_, fixed_bytes(p, kMigrate) + 1, unpack_migrant, "migration");
   return sent;
 }
 
-void Exchange::halo(ParticleStore& p, const Decomposition& d, double cutoff_m) {
-  if (p.n_ghost() != 0) throw std::logic_error("Exchange::halo with ghosts present");
+void Exchange::build_ghosts(ParticleStore& p, const Decomposition& d, double cutoff_m) {
+  if (p.n_ghost() != 0) throw std::logic_error("Exchange::build_ghosts with ghosts present");
   if (d.rank_count() != size_ || d.rank() != rank_)
-    throw std::logic_error("Exchange::halo: decomposition does not match the communicator");
+    throw std::logic_error("Exchange::build_ghosts: decomposition does not match the communicator");
   // Forwarding face by face reaches one box further only: a narrower box would hide particles
   // two boxes away. The planes are shared, so every rank throws here alike, before any message.
   if (!d.boxes_at_least(cutoff_m))
-    throw std::logic_error("Exchange::halo: a box is narrower than the cutoff");
-  const Box& box = d.my_box();
+    throw std::logic_error("Exchange::build_ghosts: a box is narrower than the cutoff");
+  rounds_.clear();
+  build_bytes_ = 0;
   for (int axis = 0; axis < 3; ++axis) {
     if (d.grid()[axis] == 1) continue;
-    const int low = d.neighbour(axis, 0);
-    const int high = d.neighbour(axis, 1);
-    const double low_band = box.lo[axis] + cutoff_m;
-    const double high_band = box.hi[axis] - cutoff_m;
-    // Ghosts of earlier axes are forwarded too: that is how edges and corners are reached.
-    const std::size_t n = p.size();
-    low_idx_.clear();
-    high_idx_.clear();
-    std::size_t low_bytes = 0, high_bytes = 0;
-    for (std::size_t i = 0; i < n; ++i) {
-      const double c = p.x[i][axis];
-      if (low >= 0 && c < low_band) {
-        low_idx_.push_back(i);
-        low_bytes += ghost_size(p, i);
-      }
-      if (high >= 0 && c >= high_band) {
-        high_idx_.push_back(i);
-        high_bytes += ghost_size(p, i);
-      }
-    }
-    // Sizes first (bytes, particles), packing while they travel.
-    const std::array<std::int64_t, 2> send_low_meta{static_cast<std::int64_t>(low_bytes),
-                                                    static_cast<std::int64_t>(low_idx_.size())};
-    const std::array<std::int64_t, 2> send_high_meta{static_cast<std::int64_t>(high_bytes),
-                                                     static_cast<std::int64_t>(high_idx_.size())};
-    std::array<std::int64_t, 2> recv_low_meta{0, 0}, recv_high_meta{0, 0};
-    post_faces(low, high, halo_tag(axis, 0), std::as_writable_bytes(std::span(recv_low_meta)),
-               std::as_writable_bytes(std::span(recv_high_meta)),
-               std::as_bytes(std::span(send_low_meta)), std::as_bytes(std::span(send_high_meta)));
-    send_low_.resize(low_bytes);
-    send_high_.resize(high_bytes);
-    std::size_t offset = 0;
-    for (const std::size_t i : low_idx_) offset += pack_ghost(p, i, send_low_.data() + offset);
-    offset = 0;
-    for (const std::size_t i : high_idx_) offset += pack_ghost(p, i, send_high_.data() + offset);
-    wait_all();
+    FaceRound& round = rounds_.emplace_back();
+    round.axis = axis;
+    round.low = d.neighbour(axis, 0);
+    round.high = d.neighbour(axis, 1);
+    build_round(p, round, d.my_box(), cutoff_m);
+  }
+}
 
-    recv_low_.resize(static_cast<std::size_t>(recv_low_meta[0]));
-    recv_high_.resize(static_cast<std::size_t>(recv_high_meta[0]));
-    post_faces(low, high, halo_tag(axis, 1), recv_low_, recv_high_, send_low_, send_high_);
-    const auto n_low = static_cast<std::size_t>(recv_low_meta[1]);
-    const auto n_high = static_cast<std::size_t>(recv_high_meta[1]);
-    const std::size_t first = p.append_ghosts(n_low + n_high);
+void Exchange::build_round(ParticleStore& p, FaceRound& round, const Box& box, double cutoff_m) {
+  const int axis = round.axis, low = round.low, high = round.high;
+  const double low_band = box.lo[axis] + cutoff_m;
+  const double high_band = box.hi[axis] - cutoff_m;
+  // Ghosts of earlier axes are forwarded too: that is how edges and corners are reached.
+  const std::size_t n = p.size();
+  std::size_t low_bytes = 0, high_bytes = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double c = p.x[i][axis];
+    if (low >= 0 && c < low_band) {
+      round.send_low.push_back(static_cast<std::uint32_t>(i));
+      low_bytes += ghost_size(p, i);
+    }
+    if (high >= 0 && c >= high_band) {
+      round.send_high.push_back(static_cast<std::uint32_t>(i));
+      high_bytes += ghost_size(p, i);
+    }
+  }
+  // Sizes first (bytes, particles), packing while they travel.
+  const std::array<std::int64_t, 2> send_low_meta{static_cast<std::int64_t>(low_bytes),
+                                                  static_cast<std::int64_t>(round.send_low.size())};
+  const std::array<std::int64_t, 2> send_high_meta{
+      static_cast<std::int64_t>(high_bytes), static_cast<std::int64_t>(round.send_high.size())};
+  std::array<std::int64_t, 2> recv_low_meta{0, 0}, recv_high_meta{0, 0};
+  post_faces(low, high, halo_tag(axis, 0), std::as_writable_bytes(std::span(recv_low_meta)),
+             std::as_writable_bytes(std::span(recv_high_meta)),
+             std::as_bytes(std::span(send_low_meta)), std::as_bytes(std::span(send_high_meta)));
+  send_low_.resize(low_bytes);
+  send_high_.resize(high_bytes);
+  std::size_t offset = 0;
+  for (const std::uint32_t i : round.send_low)
+    offset += pack_ghost(p, i, send_low_.data() + offset);
+  offset = 0;
+  for (const std::uint32_t i : round.send_high)
+    offset += pack_ghost(p, i, send_high_.data() + offset);
+  build_bytes_ += low_bytes + high_bytes;
+  wait_all();
+
+  recv_low_.resize(static_cast<std::size_t>(recv_low_meta[0]));
+  recv_high_.resize(static_cast<std::size_t>(recv_high_meta[0]));
+  post_faces(low, high, halo_tag(axis, 1), recv_low_, recv_high_, send_low_, send_high_);
+  round.n_low = static_cast<std::size_t>(recv_low_meta[1]);
+  round.n_high = static_cast<std::size_t>(recv_high_meta[1]);
+  round.first = p.append_ghosts(round.n_low + round.n_high);
+  wait_all();
+  const std::size_t min_record = fixed_bytes(p, kGhostBuild) + 1;
+  unpack_all(p, round.first, round.n_low, recv_low_, min_record, unpack_ghost, "halo");
+  unpack_all(p, round.first + round.n_low, round.n_high, recv_high_, min_record, unpack_ghost,
+             "halo");
+}
+
+void Exchange::update_ghosts(ParticleStore& p) {
+  const std::size_t record = fixed_bytes(p, kGhostUpdate);
+  update_bytes_ = 0;
+  for (const FaceRound& round : rounds_) {
+    send_low_.resize(round.send_low.size() * record);
+    send_high_.resize(round.send_high.size() * record);
+    recv_low_.resize(round.n_low * record);
+    recv_high_.resize(round.n_high * record);
+    std::byte* o = send_low_.data();
+    for (const std::uint32_t i : round.send_low) o = put_fields(p, i, kGhostUpdate, o);
+    o = send_high_.data();
+    for (const std::uint32_t i : round.send_high) o = put_fields(p, i, kGhostUpdate, o);
+    update_bytes_ += send_low_.size() + send_high_.size();
+    post_faces(round.low, round.high, kTagUpdateBase + 2 * round.axis, recv_low_, recv_high_,
+               send_low_, send_high_);
     wait_all();
-    unpack_all(p, first, n_low, recv_low_, kGhostFixedBytes + 1, unpack_ghost, "halo");
-    unpack_all(p, first + n_low, n_high, recv_high_, kGhostFixedBytes + 1, unpack_ghost, "halo");
+    // Ghosts of this round are forwarded by the next: they must be fresh before it packs.
+    const std::byte* c = recv_low_.data();
+    for (std::size_t k = 0; k < round.n_low; ++k)
+      c = get_fields(p, round.first + k, kGhostUpdate, c);
+    c = recv_high_.data();
+    for (std::size_t k = 0; k < round.n_high; ++k)
+      c = get_fields(p, round.first + round.n_low + k, kGhostUpdate, c);
   }
 }
 

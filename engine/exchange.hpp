@@ -13,32 +13,53 @@
 
 namespace grainflow {
 
-/// Owns the message buffers, reused from step to step.
+/// Owns the message buffers, reused from step to step, and the ghost lists: which locals and
+/// ghosts went to which face neighbour at the last ghost build, and where their copies landed.
 class Exchange {
  public:
   explicit Exchange(MPI_Comm comm);
 
   /// Sends each local particle outside my box to the rank that owns it (however far away),
-  /// with everything it carries (Gear derivatives, contact history), and appends the particles
-  /// other ranks send me as locals. Needs no ghosts. Collective. Returns the number sent.
+  /// with every field the table marks kMigrate and its whole contact history, and appends the
+  /// particles other ranks send me as locals. Needs no ghosts. Collective. Returns the number
+  /// sent.
   std::int64_t migrate(ParticleStore& p, const Decomposition& d);
 
   /// Appends as ghosts, in one block after the locals, copies of the other ranks' particles
   /// that lie within cutoff_m of my box (lo - cutoff_m <= x < hi + cutoff_m on every axis):
   /// exchanged face by face along x, then y, then z, with ghosts forwarded, so edge and corner
-  /// neighbours are covered. Ghosts carry id, radius, mass, inertia, layer, x, v, w and their
-  /// contact history with particles (the springs they own; wall springs stay with the owner).
-  /// Needs no ghosts beforehand; throws std::logic_error if a box is narrower than cutoff_m
-  /// (forwarding would miss particles two boxes away). Collective.
-  void halo(ParticleStore& p, const Decomposition& d, double cutoff_m);
+  /// neighbours are covered. Ghosts carry the kGhostBuild fields and their contact history with
+  /// particles (the springs they own; wall springs stay with the owner). Remembers the lists
+  /// for update_ghosts. Needs no ghosts beforehand; throws std::logic_error if a box is
+  /// narrower than cutoff_m (forwarding would miss particles two boxes away). Collective.
+  void build_ghosts(ParticleStore& p, const Decomposition& d, double cutoff_m);
+
+  /// Refreshes the kGhostUpdate fields (position, velocity, angular velocity) of the ghosts of
+  /// the last build from their owners, into the same slots: the same face-by-face rounds,
+  /// non-blocking messages to face neighbours only, no collective.
+  void update_ghosts(ParticleStore& p);
+
+  /// Bytes sent by this rank in the last build and in the last update (for diagnostics).
+  std::size_t ghost_build_bytes() const { return build_bytes_; }
+  std::size_t ghost_update_bytes() const { return update_bytes_; }
 
  private:
+  /// One axis of the ghost build: the indices sent down (low) and up (high), and the ghosts
+  /// received from below and above, [first, first + n_low) then n_high more.
+  struct FaceRound {
+    int axis = 0;
+    int low = -1, high = -1;
+    std::vector<std::uint32_t> send_low, send_high;
+    std::size_t first = 0, n_low = 0, n_high = 0;
+  };
+
   /// Posts receives from and sends to the face neighbours low and high (-1: none) without
   /// waiting; messages travelling up (to high) carry `tag`, travelling down `tag + 1`.
   void post_faces(int low, int high, int tag, std::span<std::byte> recv_low,
                   std::span<std::byte> recv_high, std::span<const std::byte> send_low,
                   std::span<const std::byte> send_high);
   void wait_all();
+  void build_round(ParticleStore& p, FaceRound& round, const Box& box, double cutoff_m);
 
   MPI_Comm comm_;
   int rank_ = 0;
@@ -52,9 +73,10 @@ class Exchange {
   std::vector<std::size_t> send_offset_, recv_offset_, cursor_;
   std::vector<std::byte> send_, recv_;
 
-  // Halo: one face pair at a time.
-  std::vector<std::size_t> low_idx_, high_idx_;
+  // Ghosts: the rounds of the last build, and one face pair's buffers.
+  std::vector<FaceRound> rounds_;
   std::vector<std::byte> send_low_, send_high_, recv_low_, recv_high_;
+  std::size_t build_bytes_ = 0, update_bytes_ = 0;
 };
 
 }  // namespace grainflow

@@ -1,6 +1,7 @@
 #pragma once
 // The read-only view of the simulation that later layers (diagnostics, Catalyst) observe.
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 #include <mpi.h>
@@ -28,6 +29,9 @@ struct SimulationView {
   std::int64_t rebalances;             ///< plane moves so far (the same on every rank)
   double imbalance;  ///< max / mean compute time over ranks in the last load window (1: even)
   MPI_Comm comm;
+  /// Makes particles.history current (the springs live in the neighbour list between builds);
+  /// call it before reading the history, as checkpoints do.
+  std::function<void()> store_history;
 };
 
 /// Hooks called by the time loop on every rank; an observer chooses its own cadence.

@@ -3,7 +3,10 @@
 #include <algorithm>
 #include <numbers>
 #include <stdexcept>
+#include <type_traits>
 #include <utility>
+
+#include "engine/particle_fields.hpp"
 
 namespace grainflow {
 
@@ -33,15 +36,33 @@ void permute(std::vector<T>& field, std::span<const std::size_t> order) {
 }  // namespace
 
 void ParticleStore::resize(std::size_t n) {
-  id.resize(n);
-  radius.resize(n);
-  mass.resize(n);
-  inertia.resize(n);
-  layer.resize(n);
-  for (auto* f : {&x, &v, &a, &x3, &x4, &x5, &w, &dw, &w3, &w4, &w5, &force, &torque})
-    f->resize(n, Vec3::Zero());
-  contacts.resize(n);
+  for_each_stored(*this, kAllFields, [&](const auto& field, auto& array) {
+    array.resize(n, zero_value<typename std::decay_t<decltype(field)>::value_type>());
+  });
   history.resize(n);
+}
+
+void ParticleStore::set_gear_derivatives(bool on) {
+  if (on == gear_) return;
+  gear_ = on;
+  for_each_field([&](const auto& field) {
+    if (!field.carried_by(kGearOnly)) return;
+    auto& array = this->*(field.member);
+    if (on) {
+      array.assign(size(), zero_value<typename std::decay_t<decltype(field)>::value_type>());
+    } else {
+      array.clear();
+      array.shrink_to_fit();
+    }
+  });
+}
+
+std::size_t ParticleStore::memory_bytes() const {
+  std::size_t bytes = history.memory_bytes();
+  for_each_stored(*this, kAllFields, [&](const auto& field, const auto& array) {
+    bytes += array.capacity() * sizeof(typename std::decay_t<decltype(field)>::value_type);
+  });
+  return bytes;
 }
 
 void ParticleStore::add_local(const ParticleSpec& spec) {
@@ -81,14 +102,8 @@ void ParticleStore::remove_locals(std::span<const std::uint8_t> keep) {
     if (i > begin) runs.emplace_back(begin, i);
   }
   // Field by field: each pass streams through one array.
-  compact(id, first, runs);
-  compact(radius, first, runs);
-  compact(mass, first, runs);
-  compact(inertia, first, runs);
-  compact(layer, first, runs);
-  for (auto* f : {&x, &v, &a, &x3, &x4, &x5, &w, &dw, &w3, &w4, &w5, &force, &torque})
-    compact(*f, first, runs);
-  compact(contacts, first, runs);
+  for_each_stored(*this, kAllFields,
+                  [&](const auto&, auto& array) { compact(array, first, runs); });
   history.remove(keep);
   std::size_t k = first;
   for (const auto& [begin, end] : runs) k += end - begin;
@@ -114,18 +129,8 @@ void ParticleStore::permute_locals(std::span<const std::size_t> order) {
   if (order.size() != n_local_ || n_ghost() != 0)
     throw std::logic_error(
         "ParticleStore::permute_locals needs a permutation of the locals and no ghosts");
-  permute(id, order);
-  permute(radius, order);
-  permute(mass, order);
-  permute(inertia, order);
-  permute(layer, order);
-  for (auto* f : {&x, &v, &a, &x3, &x4, &x5, &w, &dw, &w3, &w4, &w5, &force, &torque})
-    permute(*f, order);
-  permute(contacts, order);
-  ContactHistory sorted;
-  sorted.resize(size());
-  for (std::size_t k = 0; k < order.size(); ++k) sorted.copy_particle(k, history, order[k]);
-  history = std::move(sorted);
+  for_each_stored(*this, kAllFields, [&](const auto&, auto& array) { permute(array, order); });
+  history.permute(order);
 }
 
 double ParticleStore::kinetic_energy_j() const {

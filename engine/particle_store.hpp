@@ -71,9 +71,18 @@ class ParticleStore {
   /// Total kinetic energy (translation + rotation) of the locals, J.
   double kinetic_energy_j() const;
 
+  /// Whether the Gear-only arrays (x3..x5, w3..w5) are stored; they are empty otherwise, which
+  /// saves 144 bytes a particle under velocity Verlet. On by default.
+  bool holds_gear_derivatives() const { return gear_; }
+  void set_gear_derivatives(bool on);
+
+  /// Heap bytes held by the per-particle arrays and the contact history (capacity, not size).
+  std::size_t memory_bytes() const;
+
  private:
   void resize(std::size_t n);
   std::size_t n_local_ = 0;
+  bool gear_ = true;
 };
 
 }  // namespace grainflow

@@ -1,6 +1,7 @@
 #include "engine/simulation.hpp"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <ctime>
@@ -8,6 +9,7 @@
 #include <numeric>
 #include <sstream>
 #include <stdexcept>
+#include <utility>
 
 #include "engine/communicator.hpp"
 #include "engine/errors.hpp"
@@ -43,13 +45,17 @@ ParticleStore store_of(const std::vector<ParticleSpec>& particles) {
   return store;
 }
 
-CellGrid make_grid(const CaseConfig& c, double cell_m) {
+CellGrid make_grid(const CaseConfig& c, const Vec3& lo, const Vec3& hi, double cell_m) {
   try {
-    return CellGrid(c.domain_min, c.domain_max, cell_m);
+    return CellGrid(lo, hi, cell_m);
   } catch (const std::length_error&) {
     throw InputError(c.source_path + ": domain: too large for the contact grid (more than 4e9 " +
                      "cells of " + std::to_string(cell_m) + " m); shrink domain.min/domain.max");
   }
+}
+
+double skin_of(const CaseConfig& c, double max_radius_m) {
+  return c.neighbours.skin_m.value_or(kDefaultSkinFraction * 2 * max_radius_m);
 }
 
 // Wall time, for communication: waiting for a message burns no CPU in the model of the paper,
@@ -88,24 +94,27 @@ Simulation::Simulation(const CaseConfig& config, ParticleStore locals, std::int6
       comm_(comm),
       dt_s_(config.time_step_s),
       max_radius_m_(global_max_radius(config, locals, comm)),
-      cell_size_m_(contact_cell_size_m(max_radius_m_)),
+      cell_size_m_(contact_cell_size_m(max_radius_m_) + skin_of(config, max_radius_m_)),
       decomposition_(config.domain_min, config.domain_max,
                      rank_grid(config, size_of(comm), cell_size_m_), cell_size_m_, rank_of(comm)),
       store_(std::move(locals)),
       walls_(make_walls(config.walls)),
-      grid_(make_grid(config, cell_size_m_)),
-      wall_index_(grid_, walls_, max_radius_m_),
+      list_(skin_of(config, max_radius_m_)),
       forces_(HertzMindlin(combine(config.particle_material, config.particle_material)),
               HertzMindlin(combine(config.particle_material, config.wall_material)), config.gravity,
-              walls_, wall_index_, config.decomposition.reproducible),
+              walls_),
       integrator_(make_integrator(config.integrator, config.particle_material.restitution < 1 ||
                                                          config.wall_material.restitution < 1)),
       exchange_(comm),
       balancer_(config.decomposition, comm),
       step_(step),
       time_s_(static_cast<double>(step) * config.time_step_s),
+      last_resort_step_(step),
       restarted_(restarted) {
   if (store_.n_ghost() != 0) throw std::logic_error("Simulation: initial particles with ghosts");
+  store_.set_gear_derivatives(config.integrator == IntegratorKind::kGear5);
+  // The whole domain must fit the grid's cell indices, whatever part of it a box covers later.
+  make_grid(config, config.domain_min, config.domain_max, cell_size_m_);
   place_initial_planes();
   exchange_.migrate(store_, decomposition_);
 }
@@ -143,28 +152,51 @@ void Simulation::collectively(const std::function<void()>& work) const {
   if (any) throw PeerFailure(step_context() + "another rank failed");
 }
 
-void Simulation::migrate_and_balance() {
+void Simulation::use_grid_of_my_box() {
+  // The grid covers my box and its halo only: the ghosts reach cell_size beyond the box.
+  const Box& box = decomposition_.my_box();
+  if (grid_ && box.lo == grid_box_.lo && box.hi == grid_box_.hi) return;
+  const Vec3 halo = Vec3::Constant(cell_size_m_);
+  const Vec3 lo = (box.lo - halo).cwiseMax(config_.domain_min);
+  const Vec3 hi = (box.hi + halo).cwiseMin(config_.domain_max);
+  wall_index_.reset();
+  grid_.emplace(make_grid(config_, lo, hi, cell_size_m_));
+  wall_index_.emplace(*grid_, walls_, max_radius_m_ + 0.5 * list_.skin_m());
+  grid_box_ = box;
+}
+
+void Simulation::rebuild(double& comm_s) {
+  // The springs go back to their owners, which may now move to other ranks.
+  list_.store_history(store_);
   store_.clear_ghosts();
+  double start = wall_time_s();
   exchange_.migrate(store_, decomposition_);
-  if (balancer_.due(step_) && balancer_.rebalance_if_needed(store_, decomposition_))
-    exchange_.migrate(store_, decomposition_);
+  comm_s += wall_time_s() - start;
+  if (step_ - last_resort_step_ >= kResortInterval) {
+    resort();
+    last_resort_step_ = step_;
+  }
+  start = wall_time_s();
+  exchange_.build_ghosts(store_, decomposition_, cell_size_m_);
+  comm_s += wall_time_s() - start;
+  use_grid_of_my_box();
+  list_.build(store_, *grid_, *wall_index_, walls_, time_s_, config_.decomposition.reproducible);
 }
 
 void Simulation::evaluate_forces(double spring_dt_s) {
-  grid_.bin(store_.x);
-  last_contacts_ = forces_.compute(store_, grid_, time_s_, spring_dt_s);
+  last_contacts_ = forces_.compute(store_, list_, time_s_, spring_dt_s);
 }
 
 void Simulation::notify_start() {
   started_ = true;
+  double comm_s = 0;
+  collectively([&] { rebuild(comm_s); });
   if (restarted_) {
     // The saved accelerations and springs are those the uninterrupted run had after its last
     // correction; evaluating forces here would rotate every spring once more.
     for (Observer* o : observers_) o->on_start(view());
     return;
   }
-  store_.clear_ghosts();
-  exchange_.halo(store_, decomposition_, cell_size_m_);
   // Forces of the initial state, without advancing the springs: a start in contact (or a
   // restart) must not add a spring increment that the uninterrupted run never made.
   collectively([&] {
@@ -175,8 +207,28 @@ void Simulation::notify_start() {
     }
   });
   integrator_->initialise(store_);
-  store_.history.drop_unmarked(store_.n_local());
   for (Observer* o : observers_) o->on_start(view());
+}
+
+double Simulation::agree_on_failures_and_displacement(const std::string& failure,
+                                                      double max_displacement2_m2) {
+  // One reduction a step: whether any rank failed (here or in the last force evaluation) and
+  // how far any particle has moved since the list was built.
+  const std::array<double, 2> mine{failure.empty() ? 0.0 : 1.0, max_displacement2_m2};
+  std::array<double, 2> all{};
+  MPI_Allreduce(mine.data(), all.data(), 2, MPI_DOUBLE, MPI_MAX, comm_);
+  if (!failure.empty()) throw RunError(failure);
+  if (all[0] > 0) throw PeerFailure(step_context() + "another rank failed");
+  return all[1];
+}
+
+bool Simulation::rebuild_due(double max_displacement2_m2) {
+  // Moved planes need migration and new ghosts; balancing is collective, at the same steps.
+  bool planes_moved = false;
+  if (balancer_.due(step_))
+    collectively([&] { planes_moved = balancer_.rebalance_if_needed(store_, decomposition_); });
+  const double half_skin = 0.5 * list_.skin_m();
+  return planes_moved || max_displacement2_m2 > half_skin * half_skin;
 }
 
 void Simulation::step() {
@@ -185,36 +237,38 @@ void Simulation::step() {
   integrator_->predict(store_, dt_s_);
   ++step_;
   time_s_ = static_cast<double>(step_) * dt_s_;  // not a running sum, which drifts
+  double moved2 = 0;
+  std::string failure = std::exchange(pending_failure_, {});
+  if (failure.empty()) failure = check_state(moved2);
   compute_s = thread_cpu_time_s() - compute_s;
-  collectively([&] { check_state(); });
 
-  // Exchange and forces under one reduction of failures. Compute time excludes every MPI call:
-  // waiting ranks poll, which thread CPU time would count as work.
-  double comm_s = 0;
-  collectively([&] {
-    double start = wall_time_s();
-    migrate_and_balance();
-    comm_s = wall_time_s() - start;
-    if (step_ % kResortInterval == 0) {
-      const double resort_start = thread_cpu_time_s();
-      resort();
-      compute_s += thread_cpu_time_s() - resort_start;
-    }
+  // Compute time excludes every MPI call: waiting ranks poll, which thread CPU time would count
+  // as work.
+  double start = wall_time_s();
+  moved2 = agree_on_failures_and_displacement(failure, moved2);
+  double comm_s = wall_time_s() - start;
+  if (rebuild_due(moved2)) {
+    // The CPU time of a build less its messages (polled, so CPU time there is wall time).
+    const double build_start = thread_cpu_time_s();
+    double build_comm_s = 0;
+    collectively([&] { rebuild(build_comm_s); });
+    comm_s += build_comm_s;
+    compute_s += std::max(0.0, thread_cpu_time_s() - build_start - build_comm_s);
+  } else {
     start = wall_time_s();
-    exchange_.halo(store_, decomposition_, cell_size_m_);
+    exchange_.update_ghosts(store_);
     comm_s += wall_time_s() - start;
-    const double forces_start = thread_cpu_time_s();
-    try {
-      evaluate_forces(dt_s_);
-    } catch (const RunError& e) {
-      throw RunError(step_context() + e.what());
-    }
-    compute_s += thread_cpu_time_s() - forces_start;
-  });
-  const double correct_start = thread_cpu_time_s();
-  integrator_->correct(store_, dt_s_);
-  store_.history.drop_unmarked(store_.n_local());
-  last_compute_time_s_ = compute_s + (thread_cpu_time_s() - correct_start);
+  }
+  const double forces_start = thread_cpu_time_s();
+  // A failure here is reported at the next step's reduction (or at finish), with this step
+  // named, so that a step stays one collective.
+  try {
+    evaluate_forces(dt_s_);
+  } catch (const std::exception& e) {
+    pending_failure_ = step_context() + e.what();
+  }
+  if (pending_failure_.empty()) integrator_->correct(store_, dt_s_);
+  last_compute_time_s_ = compute_s + (thread_cpu_time_s() - forces_start);
   last_comm_time_s_ = comm_s;
   balancer_.record(last_compute_time_s_, store_);
   for (Observer* o : observers_) o->on_step(view());
@@ -233,6 +287,7 @@ void Simulation::advance_until(double end_time_s) {
 
 void Simulation::finish() {
   if (!started_) notify_start();
+  agree_on_failures_and_displacement(std::exchange(pending_failure_, {}), 0);
   for (Observer* o : observers_) o->on_finish(view());
 }
 
@@ -266,7 +321,8 @@ std::string Simulation::step_context() const {
   return out.str();
 }
 
-void Simulation::check_state() const {
+std::string Simulation::check_state(double& max_displacement2_m2) const {
+  max_displacement2_m2 = list_.max_displacement2_m2(store_);
   for (std::size_t i = 0; i < store_.n_local(); ++i) {
     const bool finite =
         store_.x[i].allFinite() && store_.v[i].allFinite() && store_.w[i].allFinite();
@@ -279,20 +335,31 @@ void Simulation::check_state() const {
       msg << " left the domain at (" << store_.x[i].x() << ", " << store_.x[i].y() << ", "
           << store_.x[i].z() << ") m with velocity (" << store_.v[i].x() << ", " << store_.v[i].y()
           << ", " << store_.v[i].z() << ") m/s";
-    throw RunError(msg.str());
+    return msg.str();
   }
+  return {};
 }
 
 void Simulation::resort() {
   // Cell order (z, then y, then x) keeps neighbours close in memory. Called between
-  // migration and halo, when the store holds no ghosts.
+  // migration and the ghost build, when the store holds no ghosts.
+  if (!grid_) return;
   const std::size_t n = store_.n_local();
   std::vector<std::size_t> cell(n), order(n);
-  for (std::size_t i = 0; i < n; ++i) cell[i] = grid_.cell_index(store_.x[i]);
+  for (std::size_t i = 0; i < n; ++i) cell[i] = grid_->cell_index(store_.x[i]);
   std::iota(order.begin(), order.end(), std::size_t{0});
   std::stable_sort(order.begin(), order.end(),
                    [&](std::size_t a, std::size_t b) { return cell[a] < cell[b]; });
   store_.permute_locals(order);
+}
+
+void Simulation::store_history() const {
+  // The histories are a copy of the list's springs, not part of the simulated state.
+  list_.store_history(const_cast<ParticleStore&>(store_));
+}
+
+std::size_t Simulation::memory_bytes() const {
+  return store_.memory_bytes() + list_.memory_bytes();
 }
 
 SimulationView Simulation::view() const {
@@ -307,7 +374,8 @@ SimulationView Simulation::view() const {
                         decomposition_,
                         balancer_.rebalances(),
                         balancer_.imbalance(),
-                        comm_};
+                        comm_,
+                        [this] { store_history(); }};
 }
 
 double Simulation::kinetic_energy_j() const {

@@ -1,8 +1,10 @@
 #pragma once
-// The time loop: predict, migrate, rebalance, halo, contacts and forces, correct, observe.
+// The time loop: predict; at a neighbour-list build migrate, rebalance, rebuild ghosts and the
+// list, otherwise refresh the ghosts; contacts and forces; correct; observe.
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -15,6 +17,7 @@
 #include "engine/exchange.hpp"
 #include "engine/integrator.hpp"
 #include "engine/load_balance.hpp"
+#include "engine/neighbor_list.hpp"
 #include "engine/observer.hpp"
 #include "engine/particle_store.hpp"
 #include "engine/wall_index.hpp"
@@ -67,8 +70,17 @@ class Simulation {
   const ParticleStore& particles() const { return store_; }
   const std::vector<PolygonWall>& walls() const { return walls_; }
   const Decomposition& decomposition() const { return decomposition_; }
-  /// Width of a contact-grid cell, the halo's reach and the thinnest box, m.
+  /// Width of a contact-grid cell, the halo's reach and the thinnest box: the largest
+  /// diameter plus the skin, m.
   double cell_size_m() const { return cell_size_m_; }
+  double skin_m() const { return list_.skin_m(); }
+  /// Neighbour-list builds so far on this rank (the same on every rank).
+  std::int64_t list_builds() const { return list_.builds(); }
+  /// Heap bytes this rank holds for its particles, their contacts and the neighbour list.
+  std::size_t memory_bytes() const;
+  /// Writes the contact springs, which live in the neighbour list between builds, back into
+  /// the particles' histories, so that particles().history is current (for checkpoints).
+  void store_history() const;
   /// Sum over ranks of the kinetic energy of all particles, J.
   double kinetic_energy_j() const;
   /// Sum over ranks of the particle count.
@@ -78,18 +90,23 @@ class Simulation {
   /// current one if none has completed).
   double final_imbalance() { return balancer_.final_imbalance(); }
 
-  /// Steps between re-sorts of the locals in cell order (memory locality).
+  /// Steps between re-sorts of the locals in cell order (memory locality), at the first
+  /// neighbour-list build after that many steps.
   static constexpr int kResortInterval = 100;
 
  private:
   Simulation(const CaseConfig& config, ParticleStore locals, std::int64_t step, bool restarted,
              MPI_Comm comm);
   void place_initial_planes();
-  void migrate_and_balance();
+  bool rebuild_due(double max_displacement2_m2);
+  void rebuild(double& comm_s);
+  void use_grid_of_my_box();
   void evaluate_forces(double spring_dt_s);
   void collectively(const std::function<void()>& work) const;
+  double agree_on_failures_and_displacement(const std::string& failure,
+                                            double max_displacement2_m2);
   std::string step_context() const;
-  void check_state() const;
+  std::string check_state(double& max_displacement2_m2) const;
   void resort();
   void notify_start();
 
@@ -101,8 +118,11 @@ class Simulation {
   Decomposition decomposition_;
   ParticleStore store_;
   std::vector<PolygonWall> walls_;
-  CellGrid grid_;
-  WallIndex wall_index_;
+  // Over my box and its halo; made anew when the box changes.
+  std::optional<CellGrid> grid_;
+  std::optional<WallIndex> wall_index_;
+  Box grid_box_;
+  mutable NeighborList list_;  // store_history() writes its springs into the store
   ContactForces forces_;
   std::unique_ptr<Integrator> integrator_;
   Exchange exchange_;
@@ -110,6 +130,8 @@ class Simulation {
   std::vector<Observer*> observers_;
   std::int64_t step_ = 0;
   double time_s_ = 0;
+  std::int64_t last_resort_step_ = 0;
+  std::string pending_failure_;  // this rank's failure in the last force evaluation
   ContactCounts last_contacts_;
   double last_compute_time_s_ = 0;
   double last_comm_time_s_ = 0;

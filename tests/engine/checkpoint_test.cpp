@@ -133,9 +133,7 @@ ParticleStore random_store(int rank, int ranks, std::uint64_t seed, const Layout
     s.w5[i] = vec(1.0e13);
     if (!layout.springs) continue;
     // Counts 0..kSlots, with particle 1 full and every 5th without contacts.
-    const int count = i % 5 == 0 ? 0
-                      : i == 1   ? ContactHistory::kSlots
-                                 : static_cast<int>(rng() % (ContactHistory::kSlots + 1));
+    const int count = i % 5 == 0 ? 0 : i == 1 ? 16 : static_cast<int>(rng() % (16 + 1));
     std::vector<std::uint64_t> partners;
     std::vector<Vec3> springs;
     for (int k = 0; k < count; ++k) {

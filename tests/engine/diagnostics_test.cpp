@@ -34,12 +34,19 @@ struct Fixture {
   }
 
   SimulationView view(std::int64_t step, double compute_s, double comm_s) const {
-    return SimulationView{step,          static_cast<double>(step) * dt_s,
-                          particles,     walls,
-                          config,        contacts,
-                          compute_s,     comm_s,
-                          decomposition, rebalances,
-                          1.0,           MPI_COMM_WORLD};
+    return SimulationView{step,
+                          static_cast<double>(step) * dt_s,
+                          particles,
+                          walls,
+                          config,
+                          contacts,
+                          compute_s,
+                          comm_s,
+                          decomposition,
+                          rebalances,
+                          1.0,
+                          MPI_COMM_WORLD,
+                          {}};
   }
 
   /// on_start, steps 1..steps with the given per-step times, then on_finish.

@@ -82,12 +82,19 @@ struct World {
   }
 
   SimulationView view(std::int64_t step, const ParticleStore& store) const {
-    return SimulationView{step,          static_cast<double>(step) * dt_s,
-                          store,         walls,
-                          config,        ContactCounts{},
-                          0.0,           0.0,
-                          decomposition, 0,
-                          1.0,           MPI_COMM_WORLD};
+    return SimulationView{step,
+                          static_cast<double>(step) * dt_s,
+                          store,
+                          walls,
+                          config,
+                          ContactCounts{},
+                          0.0,
+                          0.0,
+                          decomposition,
+                          0,
+                          1.0,
+                          MPI_COMM_WORLD,
+                          {}};
   }
 
   /// on_start at step 0, on_step for 1..steps, then on_finish.

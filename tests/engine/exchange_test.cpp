@@ -137,7 +137,7 @@ ParticleStore make_set(const Decomposition& d, std::uint64_t seed, double z_max 
       (*f)[i] = random_vec(9.0);
     s.contacts[i] = static_cast<std::int32_t>(k % 5);
     // 0..16 entries, walls among them, so full histories and wall filtering are exercised.
-    const std::size_t entries = (k * 7) % (ContactHistory::kSlots + 1);
+    const std::size_t entries = (k * 7) % 17;
     std::vector<std::uint64_t> partners;
     std::vector<Vec3> springs;
     for (std::size_t e = 0; e < entries; ++e) {
@@ -419,7 +419,7 @@ void halo_and_check(Exchange& ex, const Decomposition& d, const ParticleStore& a
   const Box& box = d.my_box();
   const std::size_t n_local = s.n_local();
   const std::vector<std::uint64_t> local_ids(s.id.begin(), s.id.begin() + n_local);
-  ex.halo(s, d, kCutoff);
+  ex.build_ghosts(s, d, kCutoff);
   checks.expect(
       s.n_local() == n_local && std::equal(local_ids.begin(), local_ids.end(), s.id.begin()),
       [] { return std::string("the halo changed the locals"); });
@@ -545,7 +545,7 @@ TEST(Exchange, HaloHoldsExactlyTheParticlesNearMyBox) {
       if (s.n_ghost() != 0) {
         int threw = 0;
         try {
-          ex.halo(s, d, kCutoff);
+          ex.build_ghosts(s, d, kCutoff);
         } catch (const std::logic_error&) {
           ++threw;
         }
@@ -559,7 +559,7 @@ TEST(Exchange, HaloHoldsExactlyTheParticlesNearMyBox) {
       // Again with the buffers reused: the same ghosts in the same order.
       const std::vector<std::uint64_t> first(s.id.begin(), s.id.end());
       s.clear_ghosts();
-      ex.halo(s, d, kCutoff);
+      ex.build_ghosts(s, d, kCutoff);
       checks.expect(s.id == first, [] { return std::string("a second halo differs"); });
       check_ghosts(d, all, s, checks);
       s.clear_ghosts();
@@ -576,9 +576,9 @@ TEST(Exchange, HaloRefusesBoxesNarrowerThanTheCutoff) {
   Exchange ex(MPI_COMM_WORLD);
   const double box_height = (kHi[2] - kLo[2]) / ranks;
   if (ranks > 1) {
-    EXPECT_THROW(ex.halo(s, d, 1.01 * box_height), std::logic_error);
+    EXPECT_THROW(ex.build_ghosts(s, d, 1.01 * box_height), std::logic_error);
   }
-  EXPECT_NO_THROW(ex.halo(s, d, box_height));
+  EXPECT_NO_THROW(ex.build_ghosts(s, d, box_height));
   EXPECT_EQ(s.n_ghost(), 0u);
 }
 
@@ -619,7 +619,9 @@ TEST(ParticleStore, RemovalKeepsOrderAndReusedSlotsStartEmpty) {
   EXPECT_EQ(g, 10u);
   for (std::size_t i = g; i < s.size(); ++i) {
     s.id[i] = 50 + i;
-    s.history.spring(i, 7, s.id[i]) = spring;
+    const std::vector<std::uint64_t> partner = {7};
+    const std::vector<Vec3> ghost_spring = {spring};
+    s.history.set(i, partner, ghost_spring);
   }
   EXPECT_THROW(s.append_locals(1), std::logic_error);
   EXPECT_THROW(s.remove_locals(std::vector<std::uint8_t>(10, 1)), std::logic_error);

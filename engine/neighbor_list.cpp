@@ -1,0 +1,144 @@
+#include "engine/neighbor_list.hpp"
+
+#include <algorithm>
+#include <limits>
+#include <stdexcept>
+
+namespace grainflow {
+
+namespace {
+// Spare capacity kept when a list shrinks: rebuilding at about the same size must not
+// reallocate, but a list that once grew must not hold twice its size for the rest of the run.
+template <class T>
+void trim(std::vector<T>& v) {
+  if (v.capacity() > v.size() + v.size() / 2 + 64) v.shrink_to_fit();
+}
+}  // namespace
+
+std::int32_t NeighborList::new_spring() {
+  if (springs_.size() >= static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max()))
+    throw std::length_error("NeighborList: more than 2^31 springs on one rank");
+  springs_.push_back(Vec3::Zero());
+  return static_cast<std::int32_t>(springs_.size() - 1);
+}
+
+std::int32_t NeighborList::spring_from(const ContactHistory& h, std::size_t owner,
+                                       std::uint64_t partner) {
+  const Vec3* s = h.find(owner, partner);
+  if (!s) return kNoSpring;
+  const std::int32_t slot = new_spring();
+  springs_[static_cast<std::size_t>(slot)] = *s;
+  return slot;
+}
+
+void NeighborList::build(ParticleStore& p, CellGrid& grid, const WallIndex& wall_index,
+                         const std::vector<PolygonWall>& walls, double t_s, bool by_ids) {
+  if (p.size() > std::numeric_limits<std::uint32_t>::max())
+    throw std::length_error("NeighborList: more than 2^32 particles on one rank");
+  n_local_ = p.n_local();
+  const std::size_t springs_before = springs_.size();
+  springs_.clear();
+  springs_.reserve(springs_before);
+  grid.bin(p.x);
+  build_pairs(p, grid, by_ids);
+  build_walls(p, grid, wall_index, walls, t_s);
+  // The slots now hold every spring; the histories fill again at store_history().
+  p.history.clear_entries();
+  x_at_build_.assign(p.x.begin(), p.x.begin() + static_cast<std::ptrdiff_t>(n_local_));
+  trim(springs_);
+  built_ = true;
+  ++builds_;
+}
+
+void NeighborList::build_pairs(const ParticleStore& p, const CellGrid& grid, bool by_ids) {
+  const std::size_t previous = pairs_.size();
+  pairs_.clear();
+  pairs_.reserve(previous + previous / 8);
+  const auto n_local = static_cast<std::uint32_t>(n_local_);
+  grid.for_each_candidate_pair([&](std::uint32_t a, std::uint32_t b) {
+    if (a >= n_local && b >= n_local) return;  // two ghosts: their owners see the pair
+    const double reach = p.radius[a] + p.radius[b] + skin_m_;
+    if ((p.x[a] - p.x[b]).squaredNorm() >= reach * reach) return;
+    const bool a_first = p.id[a] < p.id[b];
+    pairs_.push_back({a_first ? a : b, a_first ? b : a, kNoSpring});
+  });
+  if (by_ids)
+    std::sort(pairs_.begin(), pairs_.end(), [&](const NeighborPair& l, const NeighborPair& r) {
+      return p.id[l.i] < p.id[r.i] || (p.id[l.i] == p.id[r.i] && p.id[l.j] < p.id[r.j]);
+    });
+  trim(pairs_);
+  for (NeighborPair& pair : pairs_) pair.slot = spring_from(p.history, pair.i, p.id[pair.j]);
+}
+
+void NeighborList::build_walls(const ParticleStore& p, const CellGrid& grid,
+                               const WallIndex& wall_index, const std::vector<PolygonWall>& walls,
+                               double t_s) {
+  // Walls only ever vanish, so one absent now stays absent until the next build.
+  wall_begin_.resize(n_local_ + 1);
+  wall_candidates_.clear();
+  for (std::size_t i = 0; i < n_local_; ++i) {
+    wall_begin_[i] = static_cast<std::uint32_t>(wall_candidates_.size());
+    const double reach = p.radius[i] + 0.5 * skin_m_;
+    for (const std::uint32_t k : wall_index.near(grid.cell_of(i))) {
+      if (!walls[k].present_at(t_s) || walls[k].distance(p.x[i]) >= reach) continue;
+      wall_candidates_.push_back({k, spring_from(p.history, i, wall_key(k))});
+    }
+  }
+  wall_begin_[n_local_] = static_cast<std::uint32_t>(wall_candidates_.size());
+  trim(wall_candidates_);
+}
+
+void NeighborList::store_history(ParticleStore& p) const {
+  if (!built_) return;
+  if (p.n_local() != n_local_)
+    throw std::logic_error("NeighborList::store_history: the locals changed since the build");
+  // Entries grouped by owner (a counting sort), each owner's in increasing key order: the
+  // history then does not depend on the order of the list.
+  std::vector<std::uint32_t> begin(n_local_ + 1, 0);
+  for (const NeighborPair& pair : pairs_)
+    if (pair.slot != kNoSpring && pair.i < n_local_) ++begin[pair.i + 1];
+  for (std::size_t i = 0; i < n_local_; ++i)
+    for (std::uint32_t c = wall_begin_[i]; c < wall_begin_[i + 1]; ++c)
+      begin[i + 1] += wall_candidates_[c].slot != kNoSpring;
+  for (std::size_t i = 0; i < n_local_; ++i) begin[i + 1] += begin[i];
+  std::vector<std::pair<std::uint64_t, Vec3>> entries(begin[n_local_]);
+  std::vector<std::uint32_t> cursor(begin.begin(), begin.end() - 1);
+  for (const NeighborPair& pair : pairs_)
+    if (pair.slot != kNoSpring && pair.i < n_local_)
+      entries[cursor[pair.i]++] = {p.id[pair.j], springs_[static_cast<std::size_t>(pair.slot)]};
+  for (std::size_t i = 0; i < n_local_; ++i)
+    for (std::uint32_t c = wall_begin_[i]; c < wall_begin_[i + 1]; ++c)
+      if (wall_candidates_[c].slot != kNoSpring)
+        entries[cursor[i]++] = {wall_key(wall_candidates_[c].wall),
+                                springs_[static_cast<std::size_t>(wall_candidates_[c].slot)]};
+  p.history.clear_entries();
+  std::vector<std::uint64_t> keys;
+  std::vector<Vec3> springs;
+  for (std::size_t i = 0; i < n_local_; ++i) {
+    const auto first = entries.begin() + begin[i], last = entries.begin() + begin[i + 1];
+    if (first == last) continue;
+    std::sort(first, last, [](const auto& l, const auto& r) { return l.first < r.first; });
+    keys.clear();
+    springs.clear();
+    for (auto e = first; e != last; ++e) {
+      keys.push_back(e->first);
+      springs.push_back(e->second);
+    }
+    p.history.set(i, keys, springs);
+  }
+}
+
+double NeighborList::max_displacement2_m2(const ParticleStore& p) const {
+  double max2 = 0;
+  for (std::size_t i = 0; i < n_local_; ++i)
+    max2 = std::max(max2, (p.x[i] - x_at_build_[i]).squaredNorm());
+  return max2;
+}
+
+std::size_t NeighborList::memory_bytes() const {
+  return pairs_.capacity() * sizeof(NeighborPair) + wall_begin_.capacity() * sizeof(std::uint32_t) +
+         wall_candidates_.capacity() * sizeof(WallCandidate) + springs_.capacity() * sizeof(Vec3) +
+         x_at_build_.capacity() * sizeof(Vec3);
+}
+
+}  // namespace grainflow

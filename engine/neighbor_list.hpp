@@ -1,0 +1,88 @@
+#pragma once
+// Verlet neighbour list with a skin: the particle pairs and particle–wall pairs that may touch
+// before the next build, each with the slot of its tangential spring.
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "engine/cell_grid.hpp"
+#include "engine/particle_store.hpp"
+#include "engine/wall_index.hpp"
+#include "engine/walls.hpp"
+
+namespace grainflow {
+
+/// A pair that may touch: i has the smaller global id (the canonical orientation), so every
+/// rank that sees the pair evaluates it alike. slot indexes the spring, kNoSpring if none.
+struct NeighborPair {
+  std::uint32_t i;
+  std::uint32_t j;
+  std::int32_t slot;
+};
+
+/// A wall local particle `particle` may touch before the next build.
+struct WallCandidate {
+  std::uint32_t wall;
+  std::int32_t slot;
+};
+
+inline constexpr std::int32_t kNoSpring = -1;
+
+/// Built from the cell grid at a build step (as LAMMPS' `neighbor SKIN bin` with
+/// `neigh_modify check yes`): pairs of a local with a local or a ghost whose centres are closer
+/// than r_i + r_j + skin, and per local the walls closer than r + skin/2. It stays valid while
+/// no particle has moved more than skin/2 since the build. Between builds the tangential
+/// springs live in its slots: build() takes them from the owners' histories and
+/// store_history() puts them back.
+class NeighborList {
+ public:
+  explicit NeighborList(double skin_m) : skin_m_(skin_m) {}
+
+  /// Builds the lists for the store's locals and ghosts (grid binned on all of them) and moves
+  /// every spring from the store's history into a slot, leaving the history empty. With
+  /// `by_ids`, pairs are ordered by (id_i, id_j): each particle then meets its partners in
+  /// increasing id order, whatever the storage order (reproducible mode).
+  void build(ParticleStore& p, CellGrid& grid, const WallIndex& wall_index,
+             const std::vector<PolygonWall>& walls, double t_s, bool by_ids);
+  /// Writes the springs in use back into the histories of the locals that own them (the
+  /// canonical state), replacing what the histories held.
+  void store_history(ParticleStore& p) const;
+
+  /// Largest distance any local has moved since the build, squared, m^2.
+  double max_displacement2_m2(const ParticleStore& p) const;
+  double skin_m() const { return skin_m_; }
+  bool built() const { return built_; }
+
+  std::span<NeighborPair> pairs() { return pairs_; }
+  std::span<const NeighborPair> pairs() const { return pairs_; }
+  /// Wall candidates of local i.
+  std::span<WallCandidate> walls_of(std::size_t i) {
+    return {wall_candidates_.data() + wall_begin_[i], wall_begin_[i + 1] - wall_begin_[i]};
+  }
+  Vec3& spring(std::int32_t slot) { return springs_[static_cast<std::size_t>(slot)]; }
+  /// A new zero spring's slot (for a contact that began since the build).
+  std::int32_t new_spring();
+
+  /// Heap bytes held (capacity).
+  std::size_t memory_bytes() const;
+  std::int64_t builds() const { return builds_; }
+
+ private:
+  void build_pairs(const ParticleStore& p, const CellGrid& grid, bool by_ids);
+  void build_walls(const ParticleStore& p, const CellGrid& grid, const WallIndex& wall_index,
+                   const std::vector<PolygonWall>& walls, double t_s);
+  std::int32_t spring_from(const ContactHistory& h, std::size_t owner, std::uint64_t partner);
+
+  double skin_m_;
+  bool built_ = false;
+  std::int64_t builds_ = 0;
+  std::size_t n_local_ = 0;
+  std::vector<NeighborPair> pairs_;
+  std::vector<std::uint32_t> wall_begin_;  // n_local + 1 offsets into wall_candidates_
+  std::vector<WallCandidate> wall_candidates_;
+  std::vector<Vec3> springs_;  // slots; those of ended contacts are stale until the next build
+  std::vector<Vec3> x_at_build_;
+};
+
+}  // namespace grainflow
