@@ -65,15 +65,16 @@ class CellGrid {
 
 template <class F>
 void CellGrid::for_each_candidate_pair(F&& f) const {
-  const std::size_t n = sorted_.size();
-  for (std::size_t s = 0; s < n; ++s) {
-    const std::uint32_t a = sorted_[s];
-    const std::uint32_t c = cell_of_[a];
-    // Later points of the same cell.
-    const std::uint32_t end = cell_begin_[c] + cell_count_[c];
-    for (std::uint32_t t = static_cast<std::uint32_t>(s) + 1; t < end; ++t) f(a, sorted_[t]);
-    const int iz = static_cast<int>(c / (static_cast<std::size_t>(dims_[0]) * dims_[1]));
-    const int rem = static_cast<int>(c - static_cast<std::size_t>(iz) * dims_[0] * dims_[1]);
+  // Cell by cell: a cell's coordinates and its neighbours' bounds are worked out once per cell,
+  // not once per point, and the inner loops run over two short runs of sorted_.
+  const std::size_t layer = static_cast<std::size_t>(dims_[0]) * dims_[1];
+  for (const std::uint32_t c : occupied_) {
+    const std::uint32_t* const first = sorted_.data() + cell_begin_[c];
+    const std::uint32_t n_c = cell_count_[c];
+    for (std::uint32_t s = 0; s < n_c; ++s)
+      for (std::uint32_t t = s + 1; t < n_c; ++t) f(first[s], first[t]);
+    const int iz = static_cast<int>(c / layer);
+    const int rem = static_cast<int>(c - static_cast<std::size_t>(iz) * layer);
     const int iy = rem / dims_[0];
     const int ix = rem - iy * dims_[0];
     for (const auto& o : half_stencil_) {
@@ -82,7 +83,10 @@ void CellGrid::for_each_candidate_pair(F&& f) const {
         continue;
       const std::size_t d = linear(jx, jy, jz);
       const std::uint32_t n_d = cell_count_[d];
-      for (std::uint32_t t = cell_begin_[d]; t < cell_begin_[d] + n_d; ++t) f(a, sorted_[t]);
+      if (n_d == 0) continue;
+      const std::uint32_t* const other = sorted_.data() + cell_begin_[d];
+      for (std::uint32_t s = 0; s < n_c; ++s)
+        for (std::uint32_t t = 0; t < n_d; ++t) f(first[s], other[t]);
     }
   }
 }

@@ -53,7 +53,8 @@ int collect_wall_touches(const ParticleStore& p, std::size_t i,
   const double r = p.radius[i];
   for (std::uint32_t c = 0; c < candidates.size(); ++c) {
     const std::uint32_t k = candidates[c].wall;
-    if (!walls[k].present_at(t_s)) continue;
+    // The plane is never farther than the polygon: most candidates are rejected here.
+    if (!walls[k].present_at(t_s) || std::abs(walls[k].plane_distance(p.x[i])) >= r) continue;
     const WallPoint wp = walls[k].closest_point(p.x[i]);
     const double d2 = (p.x[i] - wp.point).squaredNorm();
     if (d2 >= r * r) continue;
@@ -91,19 +92,25 @@ void ContactForces::add_gravity(ParticleStore& p) const {
 std::int64_t ContactForces::add_pair_forces(ParticleStore& p, NeighborList& list,
                                             double dt_s) const {
   const std::size_t n_local = p.n_local();
+  // Raw pointers: the compiler then keeps them in registers across the force updates.
+  const Vec3* const x = p.x.data();
+  const Vec3* const v = p.v.data();
+  const Vec3* const w = p.w.data();
+  const double* const radius = p.radius.data();
+  const double* const mass = p.mass.data();
+  Vec3* const force = p.force.data();
+  Vec3* const torque = p.torque.data();
+  std::int32_t* const contacts = p.contacts.data();
   std::int64_t owned_pairs = 0;
   for (NeighborPair& pair : list.pairs()) {
     const std::size_t i = pair.i, j = pair.j;
-    const Vec3 d = p.x[i] - p.x[j];
-    const double r_sum = p.radius[i] + p.radius[j];
+    const Vec3 d = x[i] - x[j];
+    const double r_i = radius[i], r_j = radius[j];
+    const double r_sum = r_i + r_j;
     const double dist2 = d.squaredNorm();
-    // Most pairs of the list do not touch; a contact that ended forgets its spring.
-    if (dist2 >= r_sum * r_sum) {
-      pair.slot = kNoSpring;
-      continue;
-    }
-    const double dist = std::sqrt(dist2);
-    // d^2 < r_sum^2 can still round to dist >= r_sum: no overlap, no contact.
+    // Most pairs of the list do not touch; a contact that ended forgets its spring. The
+    // second test: d^2 < r_sum^2 can still round to dist >= r_sum (no overlap, no contact).
+    const double dist = dist2 < r_sum * r_sum ? std::sqrt(dist2) : r_sum;
     if (dist >= r_sum) {
       pair.slot = kNoSpring;
       continue;
@@ -112,30 +119,30 @@ std::int64_t ContactForces::add_pair_forces(ParticleStore& p, NeighborList& list
       throw RunError("particles " + std::to_string(p.id[i]) + " and " + std::to_string(p.id[j]) +
                      " have coincident centres");
     ContactKinematics c;
-    c.normal = d / dist;
+    c.normal = d * (1.0 / dist);
     c.overlap_m = r_sum - dist;
-    const double arm_i = p.radius[i] - 0.5 * c.overlap_m;
-    const double arm_j = p.radius[j] - 0.5 * c.overlap_m;
-    c.relative_velocity = p.v[i] - p.v[j] + c.normal.cross(arm_i * p.w[i] + arm_j * p.w[j]);
-    c.effective_radius_m = p.radius[i] * p.radius[j] / r_sum;
-    c.effective_mass_kg = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]);
+    const double arm_i = r_i - 0.5 * c.overlap_m;
+    const double arm_j = r_j - 0.5 * c.overlap_m;
+    c.relative_velocity = v[i] - v[j] + c.normal.cross(arm_i * w[i] + arm_j * w[j]);
+    c.effective_radius_m = r_i * r_j / r_sum;
+    c.effective_mass_kg = mass[i] * mass[j] / (mass[i] + mass[j]);
 
     // Every rank that sees the pair keeps its own copy of the spring, advanced identically.
     if (pair.slot == kNoSpring) pair.slot = list.new_spring();
     const ContactForce f = particle_law_.evaluate(c, list.spring(pair.slot), dt_s);
-    const Vec3 force = f.total(c.normal);
+    const Vec3 f_ij = f.total(c.normal);
     const Vec3 n_x_ft = c.normal.cross(f.tangential);
     // A pair across a subdomain boundary is counted where its owner (the smaller id) is local.
     if (i < n_local) {
-      p.force[i] += force;
-      p.torque[i] -= arm_i * n_x_ft;
-      ++p.contacts[i];
+      force[i] += f_ij;
+      torque[i] -= arm_i * n_x_ft;
+      ++contacts[i];
       ++owned_pairs;
     }
     if (j < n_local) {
-      p.force[j] -= force;
-      p.torque[j] -= arm_j * n_x_ft;
-      ++p.contacts[j];
+      force[j] -= f_ij;
+      torque[j] -= arm_j * n_x_ft;
+      ++contacts[j];
     }
   }
   return owned_pairs;

@@ -86,8 +86,28 @@ void ContactHistory::clear_entries() {
   std::fill(count_.begin(), count_.end(), 0);
   std::fill(start_.begin(), start_.end(), 0);
   partner_.clear();
+  partner_.shrink_to_fit();
   spring_.clear();
+  spring_.shrink_to_fit();
   live_ = 0;
+}
+
+void ContactHistory::assign_counts(std::span<const std::uint32_t> counts) {
+  if (counts.size() != count_.size())
+    throw std::logic_error("ContactHistory::assign_counts needs one count per particle");
+  clear_entries();
+  std::size_t total = 0;
+  for (std::size_t i = 0; i < counts.size(); ++i) {
+    if (counts[i] > static_cast<std::uint32_t>(kMaxEntries))
+      throw RunError("a particle owns " + std::to_string(counts[i]) +
+                     " contacts at once; at most " + std::to_string(kMaxEntries) + " fit");
+    start_[i] = static_cast<std::uint32_t>(total);
+    count_[i] = static_cast<std::uint8_t>(counts[i]);
+    total += counts[i];
+  }
+  partner_.assign(total, 0);
+  spring_.assign(total, Vec3::Zero());
+  live_ = total;
 }
 
 void ContactHistory::remove(std::span<const std::uint8_t> keep) {

@@ -29,6 +29,10 @@ class ContactHistory {
   /// Particles past the old size start with no entries.
   void resize(std::size_t n_particles);
   std::size_t size() const { return count_.size(); }
+  void reserve(std::size_t n_particles) {
+    start_.reserve(n_particles);
+    count_.reserve(n_particles);
+  }
 
   int count(std::size_t i) const { return count_[i]; }
   std::span<const std::uint64_t> partners(std::size_t i) const {
@@ -44,8 +48,15 @@ class ContactHistory {
   void set(std::size_t i, std::span<const std::uint64_t> partners, std::span<const Vec3> springs);
   /// Copies particle src's entries onto particle dst.
   void copy_particle(std::size_t dst, const ContactHistory& from, std::size_t src);
-  /// Empties every particle's entries and frees the stale space.
+  /// Empties every particle's entries and frees their storage.
   void clear_entries();
+  /// Replaces every particle's entries by counts[i] zero entries, contiguous in particle
+  /// order, for the caller to fill through partners_to_fill / springs_to_fill.
+  void assign_counts(std::span<const std::uint32_t> counts);
+  std::span<std::uint64_t> partners_to_fill(std::size_t i) {
+    return {partner_.data() + start_[i], count_[i]};
+  }
+  std::span<Vec3> springs_to_fill(std::size_t i) { return {spring_.data() + start_[i], count_[i]}; }
   /// Keeps the particles with keep[i] != 0 (one flag per particle), in their order.
   void remove(std::span<const std::uint8_t> keep);
   /// New particle k holds old particle order[k]'s entries (order: a permutation).

@@ -54,19 +54,22 @@ void Gear5::correct(ParticleStore& p, double dt_s) const {
 }
 
 void VelocityVerlet::predict(ParticleStore& p, double dt_s) const {
+  const double half_dt = 0.5 * dt_s;
   for (std::size_t i = 0; i < p.n_local(); ++i) {
-    p.v[i] += 0.5 * dt_s * p.a[i];
+    p.v[i] += half_dt * p.a[i];
     p.x[i] += dt_s * p.v[i];
-    p.w[i] += 0.5 * dt_s * p.dw[i];
+    p.w[i] += half_dt * p.dw[i];
   }
 }
 
 void VelocityVerlet::correct(ParticleStore& p, double dt_s) const {
+  const double half_dt = 0.5 * dt_s;
   for (std::size_t i = 0; i < p.n_local(); ++i) {
-    p.a[i] = p.force[i] / p.mass[i];
-    p.v[i] += 0.5 * dt_s * p.a[i];
-    p.dw[i] = p.torque[i] / p.inertia[i];
-    p.w[i] += 0.5 * dt_s * p.dw[i];
+    // One division a quantity, not one a component.
+    p.a[i] = p.force[i] * (1.0 / p.mass[i]);
+    p.v[i] += half_dt * p.a[i];
+    p.dw[i] = p.torque[i] * (1.0 / p.inertia[i]);
+    p.w[i] += half_dt * p.dw[i];
   }
 }
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <limits>
 #include <stdexcept>
+#include <utility>
 
 namespace grainflow {
 
@@ -12,6 +13,28 @@ namespace {
 template <class T>
 void trim(std::vector<T>& v) {
   if (v.capacity() > v.size() + v.size() / 2 + 64) v.shrink_to_fit();
+}
+
+// Pairs in lexicographic order of (id_i, id_j): a counting sort by the rank of id_i among the
+// store's ids (one sort of the particles, not of the pairs), then each particle's few partners
+// by id.
+void sort_by_ids(std::vector<NeighborPair>& pairs, const ParticleStore& p) {
+  const std::size_t n = p.size();
+  std::vector<std::uint32_t> order(n), rank(n);
+  for (std::uint32_t k = 0; k < n; ++k) order[k] = k;
+  std::sort(order.begin(), order.end(),
+            [&](std::uint32_t a, std::uint32_t b) { return p.id[a] < p.id[b]; });
+  for (std::uint32_t k = 0; k < n; ++k) rank[order[k]] = k;
+  std::vector<std::uint32_t> begin(n + 1, 0);
+  for (const NeighborPair& pair : pairs) ++begin[rank[pair.i] + 1];
+  for (std::size_t k = 0; k < n; ++k) begin[k + 1] += begin[k];
+  std::vector<NeighborPair> sorted(pairs.size());
+  std::vector<std::uint32_t> cursor(begin.begin(), begin.end() - 1);
+  for (const NeighborPair& pair : pairs) sorted[cursor[rank[pair.i]]++] = pair;
+  for (std::size_t k = 0; k < n; ++k)
+    std::sort(sorted.begin() + begin[k], sorted.begin() + begin[k + 1],
+              [&](const NeighborPair& l, const NeighborPair& r) { return p.id[l.j] < p.id[r.j]; });
+  pairs.swap(sorted);
 }
 }  // namespace
 
@@ -62,10 +85,7 @@ void NeighborList::build_pairs(const ParticleStore& p, const CellGrid& grid, boo
     const bool a_first = p.id[a] < p.id[b];
     pairs_.push_back({a_first ? a : b, a_first ? b : a, kNoSpring});
   });
-  if (by_ids)
-    std::sort(pairs_.begin(), pairs_.end(), [&](const NeighborPair& l, const NeighborPair& r) {
-      return p.id[l.i] < p.id[r.i] || (p.id[l.i] == p.id[r.i] && p.id[l.j] < p.id[r.j]);
-    });
+  if (by_ids) sort_by_ids(pairs_, p);
   trim(pairs_);
   for (NeighborPair& pair : pairs_) pair.slot = spring_from(p.history, pair.i, p.id[pair.j]);
 }
@@ -92,39 +112,36 @@ void NeighborList::store_history(ParticleStore& p) const {
   if (!built_) return;
   if (p.n_local() != n_local_)
     throw std::logic_error("NeighborList::store_history: the locals changed since the build");
-  // Entries grouped by owner (a counting sort), each owner's in increasing key order: the
-  // history then does not depend on the order of the list.
-  std::vector<std::uint32_t> begin(n_local_ + 1, 0);
+  // Springs grouped by owner (a counting sort straight into the history), each owner's in
+  // increasing key order: the history then does not depend on the order of the list.
+  std::vector<std::uint32_t> count(p.size(), 0);
   for (const NeighborPair& pair : pairs_)
-    if (pair.slot != kNoSpring && pair.i < n_local_) ++begin[pair.i + 1];
+    if (pair.slot != kNoSpring && pair.i < n_local_) ++count[pair.i];
   for (std::size_t i = 0; i < n_local_; ++i)
     for (std::uint32_t c = wall_begin_[i]; c < wall_begin_[i + 1]; ++c)
-      begin[i + 1] += wall_candidates_[c].slot != kNoSpring;
-  for (std::size_t i = 0; i < n_local_; ++i) begin[i + 1] += begin[i];
-  std::vector<std::pair<std::uint64_t, Vec3>> entries(begin[n_local_]);
-  std::vector<std::uint32_t> cursor(begin.begin(), begin.end() - 1);
+      count[i] += wall_candidates_[c].slot != kNoSpring;
+  p.history.assign_counts(count);
+  std::fill(count.begin(), count.end(), 0);  // now: entries filled so far
+  const auto put = [&](std::size_t i, std::uint64_t key, std::int32_t slot) {
+    const std::uint32_t k = count[i]++;
+    p.history.partners_to_fill(i)[k] = key;
+    p.history.springs_to_fill(i)[k] = springs_[static_cast<std::size_t>(slot)];
+  };
   for (const NeighborPair& pair : pairs_)
-    if (pair.slot != kNoSpring && pair.i < n_local_)
-      entries[cursor[pair.i]++] = {p.id[pair.j], springs_[static_cast<std::size_t>(pair.slot)]};
+    if (pair.slot != kNoSpring && pair.i < n_local_) put(pair.i, p.id[pair.j], pair.slot);
   for (std::size_t i = 0; i < n_local_; ++i)
     for (std::uint32_t c = wall_begin_[i]; c < wall_begin_[i + 1]; ++c)
       if (wall_candidates_[c].slot != kNoSpring)
-        entries[cursor[i]++] = {wall_key(wall_candidates_[c].wall),
-                                springs_[static_cast<std::size_t>(wall_candidates_[c].slot)]};
-  p.history.clear_entries();
-  std::vector<std::uint64_t> keys;
-  std::vector<Vec3> springs;
+        put(i, wall_key(wall_candidates_[c].wall), wall_candidates_[c].slot);
+  // Insertion sort by key: a particle owns a handful of contacts.
   for (std::size_t i = 0; i < n_local_; ++i) {
-    const auto first = entries.begin() + begin[i], last = entries.begin() + begin[i + 1];
-    if (first == last) continue;
-    std::sort(first, last, [](const auto& l, const auto& r) { return l.first < r.first; });
-    keys.clear();
-    springs.clear();
-    for (auto e = first; e != last; ++e) {
-      keys.push_back(e->first);
-      springs.push_back(e->second);
-    }
-    p.history.set(i, keys, springs);
+    const std::span<std::uint64_t> keys = p.history.partners_to_fill(i);
+    const std::span<Vec3> springs = p.history.springs_to_fill(i);
+    for (std::size_t s = 1; s < keys.size(); ++s)
+      for (std::size_t u = s; u > 0 && keys[u] < keys[u - 1]; --u) {
+        std::swap(keys[u], keys[u - 1]);
+        std::swap(springs[u], springs[u - 1]);
+      }
   }
 }
 

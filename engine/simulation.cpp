@@ -41,6 +41,7 @@ double global_max_radius(const CaseConfig& c, const ParticleStore& locals, MPI_C
 
 ParticleStore store_of(const std::vector<ParticleSpec>& particles) {
   ParticleStore store;
+  store.reserve(particles.size());
   for (const ParticleSpec& p : particles) store.add_local(p);
   return store;
 }
@@ -323,10 +324,22 @@ std::string Simulation::step_context() const {
 
 std::string Simulation::check_state(double& max_displacement2_m2) const {
   max_displacement2_m2 = list_.max_displacement2_m2(store_);
-  for (std::size_t i = 0; i < store_.n_local(); ++i) {
+  // The fast pass: a sum of the nine components is finite only if each is (NaN and infinity
+  // propagate); only when it or the domain test fails is the particle looked at closely.
+  const std::size_t n = store_.n_local();
+  const Vec3 lo = config_.domain_min, hi = config_.domain_max;
+  bool all_good = true;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec3& x = store_.x[i];
+    const double sum = x.sum() + store_.v[i].sum() + store_.w[i].sum();
+    all_good &= std::isfinite(sum) & (x.x() >= lo.x()) & (x.y() >= lo.y()) & (x.z() >= lo.z()) &
+                (x.x() <= hi.x()) & (x.y() <= hi.y()) & (x.z() <= hi.z());
+  }
+  if (all_good) return {};
+  for (std::size_t i = 0; i < n; ++i) {
     const bool finite =
         store_.x[i].allFinite() && store_.v[i].allFinite() && store_.w[i].allFinite();
-    if (finite && inside(store_.x[i], config_.domain_min, config_.domain_max)) continue;
+    if (finite && inside(store_.x[i], lo, hi)) continue;
     std::ostringstream msg;
     msg << step_context() << "particle " << store_.id[i];
     if (!finite)
@@ -337,7 +350,7 @@ std::string Simulation::check_state(double& max_displacement2_m2) const {
           << ", " << store_.v[i].z() << ") m/s";
     return msg.str();
   }
-  return {};
+  return {};  // a sum that overflowed, of finite values inside the domain
 }
 
 void Simulation::resort() {

@@ -26,6 +26,8 @@ class PolygonWall {
   PolygonWall(std::string name, std::vector<Vec3> vertices, std::optional<double> remove_at_s);
 
   WallPoint closest_point(const Vec3& p) const;
+  /// Signed distance of p from the wall's plane; the wall is at least |that| away.
+  double plane_distance(const Vec3& p) const { return (p - vertices_[0]).dot(normal_); }
   double distance(const Vec3& p) const { return (closest_point(p).point - p).norm(); }
   bool present_at(double t_s) const { return !remove_at_s_ || t_s < *remove_at_s_; }
 

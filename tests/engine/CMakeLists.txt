@@ -1,6 +1,7 @@
 grainflow_unit_test(case_reader_test SOURCES case_reader_test.cpp)
 grainflow_unit_test(integrator_test SOURCES integrator_test.cpp)
 grainflow_unit_test(cell_grid_test SOURCES cell_grid_test.cpp)
+grainflow_unit_test(neighbor_list_test SOURCES neighbor_list_test.cpp)
 grainflow_unit_test(energy_conservation_test SOURCES energy_conservation_test.cpp LABEL validation)
 grainflow_unit_test(walls_test SOURCES walls_test.cpp)
 grainflow_unit_test(contact_model_test SOURCES contact_model_test.cpp)

@@ -1,0 +1,193 @@
+// The Verlet list against brute force: every pair within r_i + r_j + skin with at least one
+// local is listed once, in canonical orientation; after moves of less than half the skin every
+// touching pair is still listed; the ordering by ids; springs survive a build and a
+// store_history unchanged; wall candidates are the walls within r + skin/2.
+#include "engine/neighbor_list.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdint>
+#include <random>
+#include <set>
+#include <utility>
+#include <vector>
+
+#include "engine/contact_history.hpp"
+#include "support/test_case.hpp"
+
+namespace grainflow {
+namespace {
+
+constexpr double kSkin = 0.5e-3;
+const Vec3 kLo = Vec3::Constant(0.0), kHi = Vec3::Constant(0.03);
+
+// A random packing (overlaps allowed) with shuffled ids; the last `ghosts` are ghosts.
+ParticleStore random_store(std::size_t n, std::size_t ghosts, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<std::uint64_t> ids(n);
+  for (std::size_t k = 0; k < n; ++k) ids[k] = 1 + 3 * k;
+  std::shuffle(ids.begin(), ids.end(), rng);
+  ParticleStore s;
+  for (std::size_t k = 0; k < n - ghosts; ++k) {
+    ParticleSpec spec;
+    spec.id = ids[k];
+    spec.radius_m = 0.975e-3 + 0.2e-3 * u(rng);
+    spec.density_kg_m3 = 2500;
+    spec.position = Vec3(u(rng), u(rng), u(rng)) * 0.03;
+    s.add_local(spec);
+  }
+  const std::size_t g = s.append_ghosts(ghosts);
+  for (std::size_t k = 0; k < ghosts; ++k) {
+    s.id[g + k] = ids[n - ghosts + k];
+    s.radius[g + k] = 1.0e-3;
+    s.mass[g + k] = 1e-5;
+    s.x[g + k] = Vec3(u(rng), u(rng), u(rng)) * 0.03;
+  }
+  return s;
+}
+
+std::set<std::pair<std::uint64_t, std::uint64_t>> brute_force(const ParticleStore& s,
+                                                              double skin_m) {
+  std::set<std::pair<std::uint64_t, std::uint64_t>> pairs;
+  for (std::size_t a = 0; a < s.size(); ++a)
+    for (std::size_t b = a + 1; b < s.size(); ++b) {
+      if (a >= s.n_local() && b >= s.n_local()) continue;
+      const double reach = s.radius[a] + s.radius[b] + skin_m;
+      if ((s.x[a] - s.x[b]).squaredNorm() < reach * reach)
+        pairs.insert({std::min(s.id[a], s.id[b]), std::max(s.id[a], s.id[b])});
+    }
+  return pairs;
+}
+
+struct Fixture {
+  ParticleStore s = random_store(1500, 300, 7);
+  std::vector<PolygonWall> walls;
+  CellGrid grid{kLo, kHi, 2.001 * 1.175e-3 + kSkin};
+  WallIndex index{grid, walls, 1.175e-3 + 0.5 * kSkin};
+  NeighborList list{kSkin};
+};
+
+TEST(NeighborList, HoldsExactlyThePairsWithinReachOnceInCanonicalOrientation) {
+  for (const bool by_ids : {false, true}) {
+    Fixture f;
+    f.list.build(f.s, f.grid, f.index, f.walls, 0.0, by_ids);
+    std::set<std::pair<std::uint64_t, std::uint64_t>> listed;
+    for (const NeighborPair& p : f.list.pairs()) {
+      EXPECT_LT(f.s.id[p.i], f.s.id[p.j]) << "orientation";
+      EXPECT_TRUE(p.i < f.s.n_local() || p.j < f.s.n_local()) << "a pair of two ghosts";
+      EXPECT_TRUE(listed.insert({f.s.id[p.i], f.s.id[p.j]}).second) << "listed twice";
+    }
+    const auto expected = brute_force(f.s, kSkin);
+    EXPECT_EQ(listed, expected);
+    EXPECT_GT(expected.size(), 1000u) << "too sparse to prove anything";
+    if (by_ids) {
+      EXPECT_TRUE(std::is_sorted(
+          f.list.pairs().begin(), f.list.pairs().end(), [&](const auto& l, const auto& r) {
+            return std::pair(f.s.id[l.i], f.s.id[l.j]) < std::pair(f.s.id[r.i], f.s.id[r.j]);
+          }));
+    }
+  }
+}
+
+TEST(NeighborList, KeepsEveryTouchingPairWhileMovesStayBelowHalfTheSkin) {
+  Fixture f;
+  f.list.build(f.s, f.grid, f.index, f.walls, 0.0, false);
+  const Vec3 x0 = f.s.x[0];
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> n(0.0, 1.0);
+  for (std::size_t i = 0; i < f.s.size(); ++i) {
+    const Vec3 dir = Vec3(n(rng), n(rng), n(rng)).normalized();
+    f.s.x[i] += 0.4999 * kSkin * dir;  // ghosts too: their owners move them alike
+  }
+  EXPECT_LE(f.list.max_displacement2_m2(f.s), 0.25 * kSkin * kSkin);
+  std::set<std::pair<std::uint64_t, std::uint64_t>> listed;
+  for (const NeighborPair& p : f.list.pairs()) listed.insert({f.s.id[p.i], f.s.id[p.j]});
+  const auto touching = brute_force(f.s, 0.0);
+  EXPECT_GT(touching.size(), 100u);
+  for (const auto& pair : touching) EXPECT_TRUE(listed.contains(pair));
+  // One particle moved past half the skin is seen.
+  f.s.x[0] = x0 + Vec3(0.6 * kSkin, 0, 0);
+  EXPECT_GT(f.list.max_displacement2_m2(f.s), 0.25 * kSkin * kSkin);
+}
+
+TEST(NeighborList, SpringsGoIntoSlotsAndBackToTheirOwnersUnchanged) {
+  Fixture f;
+  // Each local owns a spring with some of its listed partners of larger id, and one wall.
+  const auto pairs = brute_force(f.s, kSkin);
+  std::vector<std::vector<std::pair<std::uint64_t, Vec3>>> owned(f.s.size());
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < f.s.size(); ++i)
+    for (const auto& [a, b] : pairs)
+      if (a == f.s.id[i] && (++k % 3 == 0)) owned[i].push_back({b, Vec3(1e-6 * k, -2e-6, 3e-7)});
+  for (std::size_t i = 0; i < f.s.size(); ++i) {
+    std::sort(owned[i].begin(), owned[i].end(),
+              [](const auto& l, const auto& r) { return l.first < r.first; });
+    std::vector<std::uint64_t> keys;
+    std::vector<Vec3> springs;
+    for (const auto& [key, spring] : owned[i]) {
+      keys.push_back(key);
+      springs.push_back(spring);
+    }
+    f.s.history.set(i, keys, springs);
+  }
+  f.list.build(f.s, f.grid, f.index, f.walls, 0.0, false);
+  for (std::size_t i = 0; i < f.s.size(); ++i) EXPECT_EQ(f.s.history.count(i), 0);
+  std::size_t with_spring = 0;
+  for (const NeighborPair& p : f.list.pairs()) {
+    if (p.slot == kNoSpring) continue;
+    ++with_spring;
+    const auto& mine = owned[p.i];
+    const auto it = std::find_if(mine.begin(), mine.end(),
+                                 [&](const auto& e) { return e.first == f.s.id[p.j]; });
+    ASSERT_NE(it, mine.end());
+    EXPECT_EQ(f.list.spring(p.slot), it->second);
+  }
+  std::size_t expected = 0;
+  for (const auto& o : owned) expected += o.size();
+  EXPECT_EQ(with_spring, expected);
+  f.list.store_history(f.s);
+  for (std::size_t i = 0; i < f.s.n_local(); ++i) {
+    ASSERT_EQ(f.s.history.count(i), static_cast<int>(owned[i].size()));
+    for (std::size_t e = 0; e < owned[i].size(); ++e) {
+      EXPECT_EQ(f.s.history.partners(i)[e], owned[i][e].first);
+      EXPECT_EQ(f.s.history.springs(i)[e], owned[i][e].second);
+    }
+  }
+  // Ghosts' springs belong to their owners' ranks: none is stored here.
+  for (std::size_t i = f.s.n_local(); i < f.s.size(); ++i) EXPECT_EQ(f.s.history.count(i), 0);
+}
+
+TEST(NeighborList, WallCandidatesAreTheWallsWithinRadiusAndHalfTheSkin) {
+  ParticleStore s;
+  const double r = 1e-3;
+  // Centres at r + skin/2 -/+ a little from the floor, then far above it.
+  for (const double z : {r + 0.49 * kSkin, r + 0.51 * kSkin, 0.02}) {
+    ParticleSpec spec;
+    spec.id = s.size() + 1;
+    spec.radius_m = r;
+    spec.density_kg_m3 = 2500;
+    spec.position = Vec3(0.015, 0.015, z);
+    s.add_local(spec);
+  }
+  const std::vector<PolygonWall> walls = {
+      PolygonWall("floor", {Vec3(0, 0, 0), Vec3(0.03, 0, 0), Vec3(0.03, 0.03, 0), Vec3(0, 0.03, 0)},
+                  std::nullopt),
+      PolygonWall("gate", {Vec3(0, 0, 0), Vec3(0.03, 0, 0), Vec3(0.03, 0.03, 0), Vec3(0, 0.03, 0)},
+                  0.5)};
+  CellGrid grid(kLo, kHi, 2.001 * r + kSkin);
+  WallIndex index(grid, walls, r + 0.5 * kSkin);
+  NeighborList list(kSkin);
+  list.build(s, grid, index, walls, 0.0, false);
+  ASSERT_EQ(list.walls_of(0).size(), 2u);
+  EXPECT_EQ(list.walls_of(1).size(), 0u);
+  EXPECT_EQ(list.walls_of(2).size(), 0u);
+  // A wall gone at the build is not a candidate: walls only ever vanish.
+  list.build(s, grid, index, walls, 1.0, false);
+  ASSERT_EQ(list.walls_of(0).size(), 1u);
+  EXPECT_EQ(list.walls_of(0)[0].wall, 0u);
+}
+
+}  // namespace
+}  // namespace grainflow
