@@ -19,6 +19,7 @@ add_library(grainflow_engine
   lammps_data.cpp
   load_balance.cpp
   material.cpp
+  memory_usage.cpp
   neighbor_list.cpp
   particle_generator.cpp
   particle_store.cpp

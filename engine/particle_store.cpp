@@ -42,6 +42,11 @@ void ParticleStore::resize(std::size_t n) {
   history.resize(n);
 }
 
+void ParticleStore::reserve(std::size_t n) {
+  for_each_stored(*this, kAllFields, [&](const auto&, auto& array) { array.reserve(n); });
+  history.reserve(n);
+}
+
 void ParticleStore::set_gear_derivatives(bool on) {
   if (on == gear_) return;
   gear_ = on;

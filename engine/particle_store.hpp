@@ -55,6 +55,9 @@ class ParticleStore {
   std::size_t n_local() const { return n_local_; }
   std::size_t n_ghost() const { return size() - n_local_; }
 
+  /// Reserves room for n particles (locals and ghosts), so that adding them one by one does not
+  /// leave the arrays at up to twice the size they need.
+  void reserve(std::size_t n);
   /// Appends an owned particle (only while there are no ghosts).
   void add_local(const ParticleSpec& spec);
   /// Drops all ghosts, keeping the locals.

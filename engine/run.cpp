@@ -14,6 +14,7 @@
 #include "engine/discharge.hpp"
 #include "engine/errors.hpp"
 #include "engine/filling.hpp"
+#include "engine/memory_usage.hpp"
 #include "engine/particle_generator.hpp"
 #include "engine/progress_log.hpp"
 #include "engine/simulation.hpp"
@@ -47,9 +48,13 @@ void require_clear_of_walls(const CaseConfig& config, const std::vector<Particle
 // rank generates them all (the generator is deterministic) and starts with every size-th one;
 // the simulation then sends each to the owner of its box.
 std::unique_ptr<Simulation> make_simulation(const CaseConfig& config, MPI_Comm comm) {
-  const std::vector<ParticleSpec> all = generate_particles(config);
-  require_clear_of_walls(config, all, make_walls(config.walls));
-  return std::make_unique<Simulation>(config, round_robin_share(all, comm), comm);
+  std::vector<ParticleSpec> share;
+  {
+    const std::vector<ParticleSpec> all = generate_particles(config);
+    require_clear_of_walls(config, all, make_walls(config.walls));
+    share = round_robin_share(all, comm);
+  }  // all of them freed before the simulation allocates its own arrays
+  return std::make_unique<Simulation>(config, share, comm);
 }
 
 // A simulation and what the run knows of its past.
@@ -74,6 +79,12 @@ Start restart_simulation(const CaseConfig& config, const std::filesystem::path& 
 
 bool is_root(MPI_Comm comm) {
   return rank_of(comm) == 0;
+}
+
+double sum_over_ranks(double value, MPI_Comm comm) {
+  double total = 0;
+  MPI_Allreduce(&value, &total, 1, MPI_DOUBLE, MPI_SUM, comm);
+  return total;
 }
 
 double seconds_since(std::chrono::steady_clock::time_point start) {
@@ -106,6 +117,7 @@ void check_case(const CaseConfig& config, int ranks) {
 RunSummary run_case(const CaseConfig& config, MPI_Comm comm,
                     const std::filesystem::path& output_dir, std::span<Observer* const> observers,
                     std::ostream& log, const std::optional<std::filesystem::path>& restart) {
+  const double resident_before = sum_over_ranks(static_cast<double>(resident_bytes()), comm);
   Start begin = restart ? restart_simulation(config, *restart, comm)
                         : Start{make_simulation(config, comm), std::nullopt};
   Simulation& sim = *begin.simulation;
@@ -134,6 +146,7 @@ RunSummary run_case(const CaseConfig& config, MPI_Comm comm,
   s.grid = sim.decomposition().grid();
   s.particles_initial = sim.particle_count();
   s.start_step = sim.step_count();
+  const std::int64_t builds_before = sim.list_builds();
   if (restart) s.restarted_from = restart->string();
   const auto start = std::chrono::steady_clock::now();
   double end_time_s = config.end_time_s;
@@ -180,6 +193,13 @@ RunSummary run_case(const CaseConfig& config, MPI_Comm comm,
   s.kinetic_energy_final_j = sim.kinetic_energy_j();
   s.imbalance_final = sim.final_imbalance();
   s.rebalances = sim.rebalances();
+  s.list_builds = sim.list_builds() - builds_before;
+  s.resident_before_particles_bytes = resident_before;
+  s.peak_resident_bytes = sum_over_ranks(static_cast<double>(peak_resident_bytes()), comm);
+  s.engine_bytes = sum_over_ranks(static_cast<double>(sim.memory_bytes()), comm);
+  s.bytes_per_particle = s.particles_initial > 0 ? (s.peak_resident_bytes - resident_before) /
+                                                       static_cast<double>(s.particles_initial)
+                                                 : 0;
   if (discharge) {
     const DischargeConfig& d = *config.discharge;
     s.has_discharge = true;
@@ -216,7 +236,12 @@ void write_summary_json(const RunSummary& s, const std::filesystem::path& file) 
       << "  \"particle_steps_per_second\": " << s.particle_steps_per_second << ",\n"
       << "  \"kinetic_energy_final_J\": " << s.kinetic_energy_final_j << ",\n"
       << "  \"imbalance_final\": " << s.imbalance_final << ",\n"
-      << "  \"rebalances\": " << s.rebalances;
+      << "  \"rebalances\": " << s.rebalances << ",\n"
+      << "  \"neighbour_list_builds\": " << s.list_builds << ",\n"
+      << "  \"peak_resident_bytes\": " << s.peak_resident_bytes << ",\n"
+      << "  \"resident_before_particles_bytes\": " << s.resident_before_particles_bytes << ",\n"
+      << "  \"engine_bytes\": " << s.engine_bytes << ",\n"
+      << "  \"bytes_per_particle\": " << s.bytes_per_particle;
   if (s.has_discharge)
     out << ",\n"
         << "  \"discharged_mass_kg\": " << s.discharged_mass_kg << ",\n"

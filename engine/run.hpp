@@ -29,6 +29,14 @@ struct RunSummary {
   double kinetic_energy_final_j = 0;
   double imbalance_final = 1;  ///< max / mean compute time over ranks, last load window
   std::int64_t rebalances = 0;
+  std::int64_t list_builds = 0;  ///< neighbour-list builds in this run
+  // Memory, summed over ranks: the peak resident size, what was resident before the particles
+  // were made (libraries, MPI), and the engine's particle, contact and list arrays at the end.
+  double peak_resident_bytes = 0;
+  double resident_before_particles_bytes = 0;
+  double engine_bytes = 0;
+  /// (peak - before) / particles: what each particle costs at the peak, B.
+  double bytes_per_particle = 0;
   // Set only with a [discharge] table; otherwise 0 and left out of summary.json.
   bool has_discharge = false;
   double discharged_mass_kg = 0;       ///< mass below the orifice plane at the end

@@ -1,6 +1,8 @@
 // The grainflow program: `grainflow run CASE`, `grainflow check CASE`.
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <filesystem>
+#include <iomanip>
 #include <iostream>
 #include <memory>
 #include <optional>
@@ -116,7 +118,15 @@ int run(const std::string& case_path, const std::filesystem::path& output_dir,
                 << " s simulated in " << summary.wall_time_s << " s wall on " << summary.ranks
                 << (summary.ranks == 1 ? " rank" : " ranks") << ", imbalance "
                 << summary.imbalance_final << ", " << summary.rebalances << " rebalances, "
-                << summary.particle_steps_per_second << " particle-steps/s" << std::endl;
+                << summary.particle_steps_per_second << " particle-steps/s, "
+                << summary.list_builds << " neighbour-list builds" << std::endl;
+      std::cout << std::setprecision(3) << "memory: " << summary.bytes_per_particle
+                << " B per particle (peak RSS " << summary.peak_resident_bytes / 1e9 << " GB on "
+                << summary.ranks << (summary.ranks == 1 ? " rank, " : " ranks, ")
+                << summary.resident_before_particles_bytes / 1e9
+                << " GB of it before the particles; engine arrays "
+                << summary.engine_bytes / std::max<double>(1, summary.particles_final)
+                << " B per particle)" << std::setprecision(6) << std::endl;
       if (summary.has_discharge)
         std::cout << "discharge: " << summary.discharged_mass_kg << " kg passed, steady rate "
                   << summary.discharge_rate_kg_per_s << " kg/s; Beverloo (C "
