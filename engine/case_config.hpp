@@ -21,6 +21,24 @@ struct MaterialConfig {
 
 enum class IntegratorKind { kGear5, kVelocityVerlet };
 
+/// How the tangential spring of a contact is stored and advanced (docs/theory.md, "Tangential
+/// models"). The one Vec3 of history per contact holds a displacement (m) for kHistory and
+/// kMindlinRescale, and the elastic tangential force (N) for the two *Force models.
+enum class TangentialModel {
+  kHistory,              ///< total form F = -k_t(a) xi (LIGGGHTS tangential history)
+  kMindlinForce,         ///< incremental dF = -k_t(a) v_t dt (LAMMPS mindlin/force)
+  kMindlinRescale,       ///< total form, xi scaled by a/a_old on unloading (LAMMPS mindlin_rescale)
+  kMindlinRescaleForce,  ///< incremental, F scaled by a/a_old on unloading (mindlin_rescale/force)
+};
+
+/// The contact laws' choices that are not properties of one material.
+struct ContactsConfig {
+  TangentialModel tangential = TangentialModel::kHistory;
+  /// Particle–wall pair; absent: the mean of materials.particle and materials.wall.
+  std::optional<double> wall_restitution;
+  std::optional<double> wall_friction;
+};
+
 /// A finite planar convex polygon wall; `remove_at_s` makes it a gate that vanishes then.
 struct WallConfig {
   std::string name;
@@ -32,7 +50,8 @@ struct WallConfig {
 /// first), a LAMMPS data file, or the peers' gen_init.py lattice in the reference hopper.
 enum class ParticleSource { kLattice, kFile, kReferenceHopper };
 
-/// The initial particles. Region, lattice, jitter, velocity and seed are the lattice's only.
+/// The initial particles. Region, lattice, jitter, velocities and seed are the lattice's only
+/// (a data file gives each particle's velocities in its Velocities section).
 struct ParticleSourceConfig {
   ParticleSource source = ParticleSource::kLattice;
   std::string data_file;  ///< resolved path, for ParticleSource::kFile
@@ -43,7 +62,8 @@ struct ParticleSourceConfig {
   Vec3 region_max = Vec3::Zero();
   double lattice_spacing_m = 0;  ///< must exceed diameter_max_m + 2 * jitter_m
   double jitter_m = 0;
-  Vec3 initial_velocity = Vec3::Zero();
+  Vec3 initial_velocity = Vec3::Zero();          ///< m/s, every lattice particle
+  Vec3 initial_angular_velocity = Vec3::Zero();  ///< rad/s, every lattice particle
   std::uint64_t seed = 0;
   int layers = 1;  ///< layers by initial height (by settled height with filling), for colouring
 };
@@ -121,6 +141,7 @@ struct CaseConfig {
 
   MaterialConfig particle_material;
   MaterialConfig wall_material;
+  ContactsConfig contacts;
 
   ParticleSourceConfig particles;
   std::vector<WallConfig> walls;

@@ -1,6 +1,8 @@
 #include "engine/material.hpp"
 
+#include <array>
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 
 namespace grainflow {
@@ -19,9 +21,58 @@ PairMaterial combine(const MaterialConfig& a, const MaterialConfig& b) {
   p.effective_shear_pa =
       1.0 / (2 * (2 - a.poisson_ratio) * (1 + a.poisson_ratio) / a.youngs_modulus_pa +
              2 * (2 - b.poisson_ratio) * (1 + b.poisson_ratio) / b.youngs_modulus_pa);
-  p.beta = damping_beta(0.5 * (a.restitution + b.restitution));
+  p.restitution = 0.5 * (a.restitution + b.restitution);
+  p.beta = damping_beta(p.restitution);
   p.friction = 0.5 * (a.friction + b.friction);
   return p;
+}
+
+PairMaterial particle_pair(const CaseConfig& config) {
+  PairMaterial p = combine(config.particle_material, config.particle_material);
+  p.tangential = config.contacts.tangential;
+  return p;
+}
+
+PairMaterial wall_pair(const CaseConfig& config) {
+  PairMaterial p = combine(config.particle_material, config.wall_material);
+  if (config.contacts.wall_restitution) {
+    p.restitution = *config.contacts.wall_restitution;
+    p.beta = damping_beta(p.restitution);
+  }
+  if (config.contacts.wall_friction) p.friction = *config.contacts.wall_friction;
+  p.tangential = config.contacts.tangential;
+  return p;
+}
+
+std::string tangential_model_name(TangentialModel model) {
+  switch (model) {
+    case TangentialModel::kHistory:
+      return "history";
+    case TangentialModel::kMindlinForce:
+      return "mindlin_force";
+    case TangentialModel::kMindlinRescale:
+      return "mindlin_rescale";
+    case TangentialModel::kMindlinRescaleForce:
+      return "mindlin_rescale_force";
+  }
+  return "unknown";
+}
+
+std::string describe_pairs(const CaseConfig& config) {
+  const auto line = [](const char* name, const PairMaterial& p) {
+    std::array<char, 256> buf{};
+    std::snprintf(buf.data(), buf.size(),
+                  "%s: E* = %.6g Pa, G* = %.6g Pa, e = %.6g, mu = %.6g, beta = %.6g, "
+                  "tangential = %s\n",
+                  name, p.effective_youngs_pa, p.effective_shear_pa, p.restitution, p.friction,
+                  p.beta, tangential_model_name(p.tangential).c_str());
+    return std::string(buf.data());
+  };
+  const char* wall_source = config.contacts.wall_restitution || config.contacts.wall_friction
+                                ? "particle-wall ([contacts.particle_wall]; a key left out is the "
+                                  "mean of the materials)"
+                                : "particle-wall (e, mu: mean of materials.particle and .wall)";
+  return line("particle-particle", particle_pair(config)) + line(wall_source, wall_pair(config));
 }
 
 double rayleigh_time_s(double radius_m, const MaterialConfig& m) {

@@ -1,5 +1,7 @@
 #pragma once
 // Effective contact parameters of a pair of materials and the Rayleigh time-step bound.
+#include <string>
+
 #include "engine/case_config.hpp"
 
 namespace grainflow {
@@ -8,12 +10,29 @@ namespace grainflow {
 struct PairMaterial {
   double effective_youngs_pa = 0;  ///< E*: 1/E* = (1-nu_i^2)/E_i + (1-nu_j^2)/E_j
   double effective_shear_pa = 0;   ///< G*: 1/G* = 2(2-nu_i)(1+nu_i)/E_i + 2(2-nu_j)(1+nu_j)/E_j
+  double restitution = 0;          ///< normal coefficient of restitution e of the pair
   double beta = 0;                 ///< ln e / sqrt(ln^2 e + pi^2); 0 for e = 1
   double friction = 0;             ///< Coulomb coefficient of the pair
+  TangentialModel tangential = TangentialModel::kHistory;
 };
 
-/// Combines two materials; friction and restitution of a pair are taken as the mean of the two.
+/// Combines two materials; friction and restitution of a pair are taken as the mean of the two,
+/// the tangential model is the default (history).
 PairMaterial combine(const MaterialConfig& a, const MaterialConfig& b);
+
+/// The particle–particle pair of a case: materials.particle with itself, contacts.tangential.
+PairMaterial particle_pair(const CaseConfig& config);
+
+/// The particle–wall pair of a case: E* and G* from materials.particle and materials.wall;
+/// e and mu from [contacts.particle_wall] where given, else the mean of the two materials'.
+PairMaterial wall_pair(const CaseConfig& config);
+
+/// The case-file name of a tangential model ("history", "mindlin_force", ...).
+std::string tangential_model_name(TangentialModel model);
+
+/// One line per pair with the parameters the contact laws use (E*, G*, e, mu, beta, model),
+/// for `grainflow check`.
+std::string describe_pairs(const CaseConfig& config);
 
 /// Rayleigh time of a sphere of this radius: pi R sqrt(rho/G) / (0.1631 nu + 0.8766)
 /// (Li, Xu, Thornton 2005; the bound LIGGGHTS' fix check/timestep/gran reports).

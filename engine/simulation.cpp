@@ -95,8 +95,7 @@ Simulation::Simulation(const CaseConfig& config, ParticleStore locals, std::int6
       walls_(make_walls(config.walls)),
       grid_(make_grid(config, cell_size_m_)),
       wall_index_(grid_, walls_, max_radius_m_),
-      forces_(HertzMindlin(combine(config.particle_material, config.particle_material)),
-              HertzMindlin(combine(config.particle_material, config.wall_material)), config.gravity,
+      forces_(HertzMindlin(particle_pair(config)), HertzMindlin(wall_pair(config)), config.gravity,
               walls_, wall_index_, config.decomposition.reproducible),
       integrator_(make_integrator(config.integrator, config.particle_material.restitution < 1 ||
                                                          config.wall_material.restitution < 1)),

@@ -13,6 +13,7 @@
 #include "engine/communicator.hpp"
 #include "engine/discharge.hpp"
 #include "engine/errors.hpp"
+#include "engine/material.hpp"
 #include "engine/run.hpp"
 #ifdef GRAINFLOW_HAVE_INSITU
 #include "insitu/catalyst_adaptor.hpp"
@@ -64,8 +65,8 @@ int check(const std::string& case_path, int ranks, MPI_Comm comm) {
     if (ranks == 0) ranks = grainflow::default_check_ranks(config, comm);
     grainflow::check_case(config, ranks);
     if (rank_of(comm) == 0)
-      std::cout << case_path << ": ok for " << ranks << (ranks == 1 ? " rank" : " ranks")
-                << std::endl;
+      std::cout << grainflow::describe_pairs(config) << case_path << ": ok for " << ranks
+                << (ranks == 1 ? " rank" : " ranks") << std::endl;
   });
 }
 

@@ -5,6 +5,7 @@ grainflow_unit_test(energy_conservation_test SOURCES energy_conservation_test.cp
 grainflow_unit_test(walls_test SOURCES walls_test.cpp)
 grainflow_unit_test(contact_model_test SOURCES contact_model_test.cpp)
 grainflow_unit_test(wall_contact_test SOURCES wall_contact_test.cpp)
+grainflow_unit_test(tangential_model_test SOURCES tangential_model_test.cpp)
 grainflow_unit_test(decomposition_test SOURCES decomposition_test.cpp)
 grainflow_unit_test(diagnostics_test SOURCES diagnostics_test.cpp)
 grainflow_mpi_test(exchange_test SOURCES exchange_test.cpp RANKS 1 2 3 4 5)

@@ -55,6 +55,13 @@ density = 7800.0
 restitution = 0.6
 friction = 0.3
 
+[contacts]
+tangential = "mindlin_rescale_force"
+
+[contacts.particle_wall]
+restitution = 0.9
+friction = 0.25
+
 [particles]
 count = 3000
 diameter_min = 1.95e-3
@@ -64,6 +71,7 @@ region_max = [0.045, 0.045, 0.29]
 lattice_spacing = 2.5e-3
 jitter = 0.07e-3
 initial_velocity = [0.0, 0.1, -0.5]
+initial_angular_velocity = [10.0, 0.0, -20.0]
 seed = 7
 layers = 6
 
@@ -177,7 +185,11 @@ TEST_F(CaseReaderTest, GoodCaseParsesToTheRightValues) {
   EXPECT_DOUBLE_EQ(c.particles.lattice_spacing_m, 2.5e-3);
   EXPECT_DOUBLE_EQ(c.particles.jitter_m, 0.07e-3);
   EXPECT_EQ(c.particles.initial_velocity, Vec3(0, 0.1, -0.5));
+  EXPECT_EQ(c.particles.initial_angular_velocity, Vec3(10, 0, -20));
   EXPECT_EQ(c.particles.seed, 7u);
+  EXPECT_EQ(c.contacts.tangential, TangentialModel::kMindlinRescaleForce);
+  EXPECT_EQ(c.contacts.wall_restitution, 0.9);
+  EXPECT_EQ(c.contacts.wall_friction, 0.25);
   EXPECT_EQ(c.particles.layers, 6);
   EXPECT_DOUBLE_EQ(c.output.progress_interval_s, 0.05);
   EXPECT_DOUBLE_EQ(c.output.diagnostics_interval_s, 0.01);
@@ -221,11 +233,48 @@ TEST_F(CaseReaderTest, OptionalKeysTakeTheirDefaults) {
   text = replaced(text, "open = [\"+z\"]\n", "");
   text = replaced(text, "integrator = \"velocity_verlet\"", "integrator = \"gear5\"");
   text = replaced(text, "step = 2.0e-5", "step = 1.0e-5");  // within Gear's tighter bound
+  const std::size_t contacts = text.find("[contacts]");
+  text.erase(contacts, text.find("[particles]") - contacts);
+  text = replaced(text, "initial_angular_velocity = [10.0, 0.0, -20.0]\n", "");
   const CaseConfig c = read_case_file(write(text));
   EXPECT_EQ(c.integrator, IntegratorKind::kGear5);
   EXPECT_EQ(c.particles.initial_velocity, Vec3::Zero());
+  EXPECT_EQ(c.particles.initial_angular_velocity, Vec3::Zero());
+  EXPECT_EQ(c.contacts.tangential, TangentialModel::kHistory);
+  EXPECT_FALSE(c.contacts.wall_restitution.has_value());
+  EXPECT_FALSE(c.contacts.wall_friction.has_value());
   ASSERT_EQ(c.walls.size(), 1u + 6u);
   EXPECT_FALSE(c.walls[0].remove_at_s.has_value());
+}
+
+TEST_F(CaseReaderTest, ParticleWallPairIsTheTableOrTheMeanOfTheMaterials) {
+  const CaseConfig c = read_case_file(write(kGoodCase));
+  const PairMaterial wall = wall_pair(c);
+  EXPECT_EQ(wall.restitution, 0.9);
+  EXPECT_EQ(wall.friction, 0.25);
+  EXPECT_EQ(wall.tangential, TangentialModel::kMindlinRescaleForce);
+  const double log_e = std::log(0.9);
+  EXPECT_DOUBLE_EQ(wall.beta,
+                   log_e / std::sqrt(log_e * log_e + std::numbers::pi * std::numbers::pi));
+  // 1/E* = (1 - nu_p^2)/E_p + (1 - nu_w^2)/E_w with the two materials of kGoodCase.
+  EXPECT_DOUBLE_EQ(wall.effective_youngs_pa, 1.0 / ((1 - 0.09) / 1.0e6 + (1 - 0.0625) / 2.0e6));
+  const PairMaterial particles = particle_pair(c);
+  EXPECT_EQ(particles.restitution, 0.5);
+  EXPECT_EQ(particles.friction, 0.4);
+  EXPECT_EQ(particles.tangential, TangentialModel::kMindlinRescaleForce);
+
+  // Without the table: the arithmetic mean of the two materials' e and mu, as documented.
+  std::string text = kGoodCase;
+  const std::size_t table = text.find("[contacts.particle_wall]");
+  text.erase(table, text.find("[particles]") - table);
+  const PairMaterial mean = wall_pair(read_case_file(write(text)));
+  EXPECT_DOUBLE_EQ(mean.restitution, 0.55);
+  EXPECT_DOUBLE_EQ(mean.friction, 0.35);
+  // One key given, the other the mean.
+  text = replaced(kGoodCase, "restitution = 0.9\n", "");
+  const PairMaterial half = wall_pair(read_case_file(write(text)));
+  EXPECT_DOUBLE_EQ(half.restitution, 0.55);
+  EXPECT_EQ(half.friction, 0.25);
 }
 
 /// kGoodCase without its [decomposition] table, with `table` in its place.
