@@ -5,6 +5,7 @@
 #include <optional>
 #include <sstream>
 #include <string>
+#include <unordered_map>
 #include <unordered_set>
 
 #include "engine/errors.hpp"
@@ -98,11 +99,58 @@ class DataReader {
     if (std::ssize(out) < count)
       fail("the Atoms section ends after " + std::to_string(out.size()) + " of " +
            std::to_string(count) + " atoms");
-    while (next(raw))
-      if (!strip_comment(raw).empty())
-        fail("expected the end of the file after the Atoms section, got \"" + strip_comment(raw) +
-             "\" (other sections, such as Velocities, are not read)");
+    read_rest(out);
     return out;
+  }
+
+  // After the Atoms: nothing, or one Velocities section (LAMMPS requires Atoms before it).
+  void read_rest(std::vector<ParticleSpec>& atoms) {
+    std::string raw;
+    bool velocities = false;
+    while (next(raw)) {
+      const std::string s = strip_comment(raw);
+      if (s.empty()) continue;
+      if (s == "Velocities" && !velocities) {
+        read_velocities(atoms);
+        velocities = true;
+        continue;
+      }
+      fail("expected " + std::string(velocities ? "the end of the file" : "a Velocities section") +
+           " after the " + (velocities ? "Velocities" : "Atoms") + " section, got \"" + s +
+           "\" (only the Atoms and Velocities sections are read)");
+    }
+  }
+
+  // One line per atom, "id vx vy vz wx wy wz" (atom style sphere), in any order, as read_data.
+  void read_velocities(std::vector<ParticleSpec>& atoms) {
+    std::unordered_map<std::uint64_t, std::size_t> index;
+    for (std::size_t k = 0; k < atoms.size(); ++k) index.emplace(atoms[k].id, k);
+    std::unordered_set<std::uint64_t> seen;
+    std::string raw;
+    while (seen.size() < atoms.size() && next(raw)) {
+      const std::string s = strip_comment(raw);
+      if (s.empty()) continue;
+      std::istringstream fields(s);
+      long long id = 0;
+      Vec3 v, w;
+      std::string extra;
+      if (!(fields >> id >> v.x() >> v.y() >> v.z() >> w.x() >> w.y() >> w.z()) ||
+          (fields >> extra))
+        fail("expected \"id vx vy vz wx wy wz\" (atom style sphere, m/s and rad/s), got \"" + s +
+             "\"");
+      const auto it = index.find(static_cast<std::uint64_t>(id));
+      if (id < 1 || it == index.end())
+        fail("velocities of atom " + std::to_string(id) +
+             ", which the Atoms section does not list");
+      if (!seen.insert(it->first).second)
+        fail("velocities of atom " + std::to_string(id) + " appear twice");
+      if (!v.allFinite() || !w.allFinite()) fail("expected finite velocities");
+      atoms[it->second].velocity = v;
+      atoms[it->second].angular_velocity = w;
+    }
+    if (seen.size() < atoms.size())
+      fail("the Velocities section ends after " + std::to_string(seen.size()) + " of " +
+           std::to_string(atoms.size()) + " atoms (it lists every atom once)");
   }
 
   ParticleSpec parse_atom(const std::string& s) const {

@@ -8,9 +8,10 @@
 namespace grainflow {
 
 /// Reads the Atoms section ("id type diameter density x y z", SI units) of a LAMMPS data file,
-/// in file order. Throws InputError naming FILE:LINE on anything else: a missing or short
-/// Atoms section, a malformed line, a repeated id, a non-positive diameter or density, or a
-/// section this reader does not take (velocities are not read: particles start at rest).
+/// in file order, and its optional Velocities section ("id vx vy vz wx wy wz", m/s and rad/s;
+/// every atom once, in any order; without it particles start at rest). Throws InputError naming
+/// FILE:LINE on anything else: a missing or short section, a malformed line, a repeated or
+/// unknown id, a non-positive diameter or density, or a section this reader does not take.
 std::vector<ParticleSpec> read_lammps_data(const std::filesystem::path& path);
 
 }  // namespace grainflow

@@ -47,6 +47,7 @@ std::vector<ParticleSpec> lattice_particles(const CaseConfig& config) {
       p.density_kg_m3 = config.particle_material.density_kg_m3;
       p.position = site + Vec3(jitter(rng), jitter(rng), jitter(rng));
       p.velocity = s.initial_velocity;
+      p.angular_velocity = s.initial_angular_velocity;
       out.push_back(p);
     }
   }
