@@ -33,3 +33,33 @@ endfunction()
 # The circular orifice Beverloo's C and k were fitted to, and a square one (its area form).
 grainflow_beverloo_validation(validation_beverloo)
 grainflow_beverloo_validation(validation_beverloo_square)
+
+# Chung & Ooi (2011) Test 6 for each tangential model: `grainflow run` on one rank is the
+# fixture (twelve spheres, 6000 steps, under a second), chung_ooi_test6_test compares the
+# rebounds with LAMMPS' (tests/data/lammps_reference) and with rigid-body sliding.
+set(test6_out ${CMAKE_CURRENT_BINARY_DIR}/chung_ooi_test6)
+add_executable(chung_ooi_test6_test chung_ooi_test6_test.cpp)
+target_link_libraries(chung_ooi_test6_test PRIVATE grainflow_engine grainflow_test_main)
+foreach(model history mindlin_force mindlin_rescale mindlin_rescale_force)
+  add_test(NAME chung_ooi_test6_${model}_run
+    COMMAND $<TARGET_FILE:grainflow> run
+            ${PROJECT_SOURCE_DIR}/tests/data/validation_cases/chung_ooi_test6_${model}.toml
+            --output ${test6_out}/${model})
+  set_tests_properties(chung_ooi_test6_${model}_run PROPERTIES
+    LABELS validation TIMEOUT 120 ENVIRONMENT "${GRAINFLOW_TEST_ENV}"
+    FIXTURES_SETUP chung_ooi_test6)
+endforeach()
+add_test(NAME chung_ooi_test6_checks COMMAND chung_ooi_test6_test)
+set_tests_properties(chung_ooi_test6_checks PROPERTIES
+  LABELS validation TIMEOUT 60 FIXTURES_REQUIRED chung_ooi_test6
+  ENVIRONMENT "${GRAINFLOW_TEST_ENV};GRAINFLOW_TEST6_OUT=${test6_out};GRAINFLOW_TEST6_DATA=${PROJECT_SOURCE_DIR}/tests/data/lammps_reference/test6_spheres.data;GRAINFLOW_LAMMPS_TEST6=${PROJECT_SOURCE_DIR}/tests/data/lammps_reference/test6_lammps.csv")
+
+# Chung & Ooi (2011) Tests 1, 2, 3 and 7: their case files through the engine's Simulation,
+# against Hertz theory and rigid-body impulse theory computed in the test (seconds).
+add_executable(chung_ooi_test chung_ooi_test.cpp)
+target_link_libraries(chung_ooi_test PRIVATE grainflow_engine grainflow_test_main)
+target_compile_definitions(chung_ooi_test PRIVATE
+  GRAINFLOW_VALIDATION_CASES="${PROJECT_SOURCE_DIR}/tests/data/validation_cases")
+add_test(NAME chung_ooi_checks COMMAND chung_ooi_test)
+set_tests_properties(chung_ooi_checks PROPERTIES
+  LABELS validation TIMEOUT 300 ENVIRONMENT "${GRAINFLOW_TEST_ENV}")

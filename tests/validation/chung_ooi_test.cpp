@@ -1,0 +1,223 @@
+// Chung & Ooi (2011, Granular Matter 13:643-656) Tests 1, 2, 3 and 7 against their analytic
+// results. Each reads its case file under tests/data/validation_cases (the engine's reader and
+// particle sources: a data file with a Velocities section, or a lattice with initial_velocity)
+// and steps the engine's Simulation, measuring the contact step by step. The expected values are
+// computed here from the materials, not by the engine:
+//   Tests 1, 2 (elastic normal impact, sphere-sphere and sphere-rigid plane): Hertz's maximum
+//     overlap and force, contact time, and the overlap-time curve from the energy integral
+//     t(d) = int_0^d dx / sqrt(v^2 - 16/15 E* sqrt(R*) x^(5/2) / m*) (Johnson 1985, ch. 11);
+//   Test 3 (normal restitution): v_n' / v_n = e for each e;
+//   Test 7 (normal impact with spin): rigid-body sliding, v_t' = mu (1 + e) v_n, w' = w0 -
+//     5 mu (1 + e) v_n / (2 R) (signs with w0), when |R w0| >= 7/2 mu (1 + e) v_n, for every
+//     tangential model; the Coulomb bound on the tangential impulse below that.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstdlib>
+#include <filesystem>
+#include <functional>
+#include <numbers>
+#include <string>
+#include <vector>
+
+#include "engine/case_reader.hpp"
+#include "engine/particle_generator.hpp"
+#include "engine/simulation.hpp"
+
+namespace grainflow {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path case_file(const std::string& name) {
+  const char* dir = std::getenv("GRAINFLOW_VALIDATION_CASES");
+  return fs::path(dir != nullptr ? dir : GRAINFLOW_VALIDATION_CASES) / (name + ".toml");
+}
+
+std::size_t index_of(const ParticleStore& p, std::uint64_t id) {
+  for (std::size_t i = 0; i < p.n_local(); ++i)
+    if (p.id[i] == id) return i;
+  ADD_FAILURE() << "particle " << id << " not found";
+  return 0;
+}
+
+/// One contact's history: overlap and normal force at every step, start and end times.
+struct Trace {
+  std::vector<double> time_s, overlap_m, force_n;
+  double t_start_s = 0, t_end_s = 0;
+  bool ended = false;
+};
+
+/// Steps `sim` until the contact measured by `measure` (overlap, normal force on the particle)
+/// has ended plus a few steps, at most `max_steps`.
+Trace trace(Simulation& sim, const std::function<std::pair<double, double>()>& measure,
+            std::int64_t max_steps) {
+  Trace t;
+  double previous = measure().first;
+  int after = 0;
+  const double dt = sim.time_step_s();
+  while (sim.step_count() < max_steps && after < 5) {
+    sim.step();
+    const auto [overlap, force] = measure();
+    const double now = sim.time_s();
+    if (previous <= 0 && overlap > 0) t.t_start_s = now - dt * overlap / (overlap - previous);
+    if (previous > 0 && overlap <= 0 && !t.ended) {
+      t.ended = true;
+      t.t_end_s = now - dt * overlap / (overlap - previous);
+    }
+    if (overlap > 0) {
+      t.time_s.push_back(now);
+      t.overlap_m.push_back(overlap);
+      t.force_n.push_back(force);
+    }
+    if (t.ended) ++after;
+    previous = overlap;
+  }
+  return t;
+}
+
+/// The Hertz impact of effective mass m, radius r, modulus E*, approach speed v.
+struct Hertz {
+  double m, r, e_star, v;
+  double max_overlap() const {
+    return std::pow(15 * m * v * v / (16 * e_star * std::sqrt(r)), 0.4);
+  }
+  double force(double d) const { return 4.0 / 3.0 * e_star * std::sqrt(r) * std::pow(d, 1.5); }
+  /// Time from first touch to overlap s * max_overlap (s < 1), by the energy integral in
+  /// x = s' d_max: t = d_max / v int_0^s ds' / sqrt(1 - s'^(5/2)) (midpoint rule, 20000 cells).
+  double time_to(double s) const {
+    constexpr int kCells = 20000;
+    double sum = 0;
+    for (int k = 0; k < kCells; ++k) {
+      const double x = s * (k + 0.5) / kCells;
+      sum += 1 / std::sqrt(1 - std::pow(x, 2.5));
+    }
+    return max_overlap() / v * sum * s / kCells;
+  }
+  double contact_time() const {
+    const double integral = std::sqrt(std::numbers::pi) * std::tgamma(1.4) / std::tgamma(0.9);
+    return 2 * integral * max_overlap() / v;
+  }
+};
+
+/// Overlap at time t by linear interpolation of the trace.
+double overlap_at(const Trace& t, double time) {
+  const auto it = std::lower_bound(t.time_s.begin(), t.time_s.end(), time);
+  if (it == t.time_s.begin() || it == t.time_s.end()) return std::nan("");
+  const std::size_t k = static_cast<std::size_t>(it - t.time_s.begin());
+  const double w = (time - t.time_s[k - 1]) / (t.time_s[k] - t.time_s[k - 1]);
+  return (1 - w) * t.overlap_m[k - 1] + w * t.overlap_m[k];
+}
+
+void expect_hertz(const Trace& t, const Hertz& h, const std::string& what) {
+  ASSERT_TRUE(t.ended) << what << ": the contact did not end";
+  const double d_max = *std::max_element(t.overlap_m.begin(), t.overlap_m.end());
+  const double f_max = *std::max_element(t.force_n.begin(), t.force_n.end());
+  // ~800 steps per contact: the sampled peak is within (pi / 800)^2 / 2 of the true one.
+  EXPECT_NEAR(d_max, h.max_overlap(), 1e-3 * h.max_overlap()) << what;
+  EXPECT_NEAR(f_max, h.force(h.max_overlap()), 2e-3 * h.force(h.max_overlap())) << what;
+  EXPECT_NEAR(t.t_end_s - t.t_start_s, h.contact_time(), 2e-3 * h.contact_time()) << what;
+  // The loading half of the overlap-time (hence force-time) curve.
+  for (double s = 0.1; s < 0.95; s += 0.1) {
+    const double d = overlap_at(t, t.t_start_s + h.time_to(s));
+    EXPECT_NEAR(d, s * h.max_overlap(), 2e-3 * h.max_overlap()) << what << " at s = " << s;
+  }
+}
+
+// ---- Test 1: two identical spheres, each at 10 m/s. ----
+TEST(ChungOoiTest1, ElasticImpactOfTwoSpheresIsHertz) {
+  for (const std::string material : {"glass", "limestone"}) {
+    const CaseConfig c = read_case_file(case_file("chung_ooi_test1_" + material));
+    const std::vector<ParticleSpec> specs = generate_particles(c);
+    ASSERT_EQ(specs.size(), 2u);
+    Simulation sim(c, specs, MPI_COMM_WORLD);
+    const auto measure = [&] {
+      const ParticleStore& p = sim.particles();
+      const std::size_t a = index_of(p, 1), b = index_of(p, 2);
+      const double overlap = p.radius[a] + p.radius[b] - (p.x[b] - p.x[a]).norm();
+      return std::pair{overlap, -p.force[a].x()};  // the push on sphere 1 is along -x
+    };
+    const Trace t = trace(sim, measure, 4000);
+    const MaterialConfig& m = c.particle_material;
+    const double r = specs[0].radius_m;
+    const double mass = m.density_kg_m3 * 4.0 / 3.0 * std::numbers::pi * r * r * r;
+    // Equal spheres: R* = r/2, m* = m/2, 1/E* = 2 (1 - nu^2)/E; approach speed 20 m/s.
+    const Hertz h{mass / 2, r / 2,
+                  m.youngs_modulus_pa / (2 * (1 - m.poisson_ratio * m.poisson_ratio)), 20.0};
+    expect_hertz(t, h, material);
+    const ParticleStore& p = sim.particles();
+    EXPECT_NEAR(p.v[index_of(p, 1)].x(), -10.0, 1e-3) << material << ": elastic rebound";
+  }
+}
+
+// ---- Test 2: a sphere on a rigid plane at 0.2 m/s. ----
+TEST(ChungOoiTest2, ElasticImpactOnARigidPlaneIsHertz) {
+  for (const std::string material : {"aluminium", "magnesium"}) {
+    const CaseConfig c = read_case_file(case_file("chung_ooi_test2_" + material));
+    const std::vector<ParticleSpec> specs = generate_particles(c);
+    ASSERT_EQ(specs.size(), 1u);
+    ASSERT_EQ(specs[0].velocity, Vec3(0, 0, -0.2)) << "particles.initial_velocity";
+    Simulation sim(c, specs, MPI_COMM_WORLD);
+    const auto measure = [&] {
+      const ParticleStore& p = sim.particles();
+      return std::pair{p.radius[0] - p.x[0].z(), p.force[0].z()};
+    };
+    const Trace t = trace(sim, measure, 4000);
+    const MaterialConfig& m = c.particle_material;
+    const double r = specs[0].radius_m;
+    const double mass = m.density_kg_m3 * 4.0 / 3.0 * std::numbers::pi * r * r * r;
+    const Hertz h{mass, r, m.youngs_modulus_pa / (1 - m.poisson_ratio * m.poisson_ratio), 0.2};
+    expect_hertz(t, h, material);
+    EXPECT_NEAR(sim.particles().v[0].z(), 0.2, 2e-4) << material << ": elastic rebound";
+  }
+}
+
+// ---- Test 3: normal restitution for several e. ----
+TEST(ChungOoiTest3, NormalReboundIsTheRestitutionCoefficient) {
+  for (const double e : {0.1, 0.3, 0.5, 0.7, 0.9, 0.98}) {
+    CaseConfig c = read_case_file(case_file("chung_ooi_test3"));
+    c.contacts.wall_restitution = e;
+    Simulation sim(c, generate_particles(c), MPI_COMM_WORLD);
+    while (sim.time_s() < c.end_time_s) sim.step();
+    const ParticleStore& p = sim.particles();
+    ASSERT_GT(p.x[0].z(), p.radius[0]) << "still touching at e = " << e;
+    EXPECT_NEAR(p.v[0].z() / 3.9, e, 1e-3) << "e = " << e;  // ~1300 steps per contact
+  }
+}
+
+// ---- Test 7: normal impact with spin. ----
+TEST(ChungOoiTest7, SpinningSphereSlidesAsARigidBodyForEveryTangentialModel) {
+  for (const TangentialModel model :
+       {TangentialModel::kHistory, TangentialModel::kMindlinForce, TangentialModel::kMindlinRescale,
+        TangentialModel::kMindlinRescaleForce}) {
+    CaseConfig c = read_case_file(case_file("chung_ooi_test7"));
+    c.contacts.tangential = model;
+    const std::vector<ParticleSpec> specs = generate_particles(c);
+    Simulation sim(c, specs, MPI_COMM_WORLD);
+    while (sim.time_s() < c.end_time_s) sim.step();
+    const double mu = *c.contacts.wall_friction, e = *c.contacts.wall_restitution, v_n = 3.9;
+    const double impulse = mu * (1 + e) * v_n;  // the largest tangential impulse per unit mass
+    const ParticleStore& p = sim.particles();
+    for (const ParticleSpec& s : specs) {
+      const std::size_t i = index_of(p, s.id);
+      const double w0 = s.angular_velocity.y(), r = s.radius_m;
+      ASSERT_GT(p.x[i].z(), r) << "still touching";
+      const std::string what =
+          "w0 = " + std::to_string(w0) + " rad/s, model " + std::to_string(static_cast<int>(model));
+      if (std::abs(r * w0) >= 1.2 * 3.5 * impulse) {  // slides throughout, with a margin
+        const double sign = w0 > 0 ? 1.0 : -1.0;
+        EXPECT_NEAR(p.v[i].x(), sign * impulse, 0.01 * impulse) << what;
+        const double w_after = w0 - sign * 2.5 * impulse / r;
+        EXPECT_NEAR(p.w[i].y(), w_after, 0.01 * 2.5 * impulse / r) << what;
+      } else {
+        EXPECT_LE(std::abs(p.v[i].x()), impulse * (1 + 1e-9)) << what << ": Coulomb bound";
+        EXPECT_GT(p.v[i].x() * w0, 0) << what << ": friction pulls along the spin";
+      }
+    }
+  }
+}
+
+}  // namespace
+}  // namespace grainflow
