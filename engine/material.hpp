@@ -40,8 +40,9 @@ double rayleigh_time_s(double radius_m, const MaterialConfig& m);
 
 /// Largest time step accepted without an explicit override, as a fraction of the Rayleigh time
 /// of the smallest particle. Velocity Verlet: 0.2 (LIGGGHTS' check/timestep/gran warns above).
-/// Gear5: 0.04, because its stability interval on an oscillator (omega dt < 0.32) is a sixth of
-/// Verlet's (omega dt < 2); a dense bed at 0.075 T_R never came to rest and at 0.11 T_R blew up
+/// Gear5: 0.04, because its stability interval on a damped oscillator shrinks as the damping
+/// rises (omega dt < 0.21 at the damping ratio 0.37 of a tangential mode at e = 0.5, against
+/// 1.39 for Verlet); a dense bed at 0.075 T_R never came to rest and at 0.11 T_R blew up
 /// (docs/theory.md, "Time step").
 double max_time_step_rayleigh_fraction(IntegratorKind integrator);
 

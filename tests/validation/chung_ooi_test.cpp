@@ -15,6 +15,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <functional>
@@ -115,15 +116,22 @@ void expect_hertz(const Trace& t, const Hertz& h, const std::string& what) {
   ASSERT_TRUE(t.ended) << what << ": the contact did not end";
   const double d_max = *std::max_element(t.overlap_m.begin(), t.overlap_m.end());
   const double f_max = *std::max_element(t.force_n.begin(), t.force_n.end());
-  // ~800 steps per contact: the sampled peak is within (pi / 800)^2 / 2 of the true one.
-  EXPECT_NEAR(d_max, h.max_overlap(), 1e-3 * h.max_overlap()) << what;
-  EXPECT_NEAR(f_max, h.force(h.max_overlap()), 2e-3 * h.force(h.max_overlap())) << what;
-  EXPECT_NEAR(t.t_end_s - t.t_start_s, h.contact_time(), 2e-3 * h.contact_time()) << what;
+  // ~800 steps per contact: the sampled peak is within (pi / 800)^2 / 2 = 8e-6 of the true one,
+  // and Verlet's error is O(dt^2); measured deviations are ~1e-6, the bounds 1e-4.
+  EXPECT_NEAR(d_max, h.max_overlap(), 1e-4 * h.max_overlap()) << what;
+  EXPECT_NEAR(f_max, h.force(h.max_overlap()), 2e-4 * h.force(h.max_overlap())) << what;
+  EXPECT_NEAR(t.t_end_s - t.t_start_s, h.contact_time(), 1e-4 * h.contact_time()) << what;
   // The loading half of the overlap-time (hence force-time) curve.
+  double worst = 0;
   for (double s = 0.1; s < 0.95; s += 0.1) {
     const double d = overlap_at(t, t.t_start_s + h.time_to(s));
-    EXPECT_NEAR(d, s * h.max_overlap(), 2e-3 * h.max_overlap()) << what << " at s = " << s;
+    EXPECT_NEAR(d, s * h.max_overlap(), 1e-4 * h.max_overlap()) << what << " at s = " << s;
+    worst = std::max(worst, std::abs(d - s * h.max_overlap()) / h.max_overlap());
   }
+  // For docs/validation.md: the relative deviations from Hertz.
+  std::printf("%s: d_max %+.2e, F_max %+.2e, t_c %+.2e, overlap-time curve %.2e (relative)\n",
+              what.c_str(), d_max / h.max_overlap() - 1, f_max / h.force(h.max_overlap()) - 1,
+              (t.t_end_s - t.t_start_s) / h.contact_time() - 1, worst);
 }
 
 // ---- Test 1: two identical spheres, each at 10 m/s. ----
@@ -184,6 +192,7 @@ TEST(ChungOoiTest3, NormalReboundIsTheRestitutionCoefficient) {
     const ParticleStore& p = sim.particles();
     ASSERT_GT(p.x[0].z(), p.radius[0]) << "still touching at e = " << e;
     EXPECT_NEAR(p.v[0].z() / 3.9, e, 1e-3) << "e = " << e;  // ~1300 steps per contact
+    std::printf("Test 3: e = %.2f: rebound %.5f\n", e, p.v[0].z() / 3.9);
   }
 }
 
