@@ -1,4 +1,4 @@
-// Chung & Ooi (2011, Granular Matter 13:643-656) Tests 1, 2, 3 and 7 against their analytic
+// Chung & Ooi (2011, Granular Matter 13:643-656) Tests 1, 2, 3, 4 and 7 against their analytic
 // results. Each reads its case file under tests/data/validation_cases (the engine's reader and
 // particle sources: a data file with a Velocities section, or a lattice with initial_velocity)
 // and steps the engine's Simulation, measuring the contact step by step. The expected values are
@@ -7,6 +7,9 @@
 //     overlap and force, contact time, and the overlap-time curve from the energy integral
 //     t(d) = int_0^d dx / sqrt(v^2 - 16/15 E* sqrt(R*) x^(5/2) / m*) (Johnson 1985, ch. 11);
 //   Test 3 (normal restitution): v_n' / v_n = e for each e;
+//   Test 4 (oblique impact on a plane at constant normal velocity): rigid-body sliding,
+//     v_t' = v_t - mu (1 + e) v_n, w' = 5 mu (1 + e) v_n / (2 R), when v_t >= 7/2 mu (1 + e) v_n,
+//     for every tangential model; the Coulomb bound on the tangential impulse below that;
 //   Test 7 (normal impact with spin): rigid-body sliding, v_t' = mu (1 + e) v_n, w' = w0 -
 //     5 mu (1 + e) v_n / (2 R) (signs with w0), when |R w0| >= 7/2 mu (1 + e) v_n, for every
 //     tangential model; the Coulomb bound on the tangential impulse below that.
@@ -19,6 +22,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <functional>
+#include <memory>
 #include <numbers>
 #include <string>
 #include <vector>
@@ -193,6 +197,48 @@ TEST(ChungOoiTest3, NormalReboundIsTheRestitutionCoefficient) {
     ASSERT_GT(p.x[0].z(), p.radius[0]) << "still touching at e = " << e;
     EXPECT_NEAR(p.v[0].z() / 3.9, e, 1e-3) << "e = " << e;  // ~1300 steps per contact
     std::printf("Test 3: e = %.2f: rebound %.5f\n", e, p.v[0].z() / 3.9);
+  }
+}
+
+const std::vector<TangentialModel> kModels = {
+    TangentialModel::kHistory, TangentialModel::kMindlinForce, TangentialModel::kMindlinRescale,
+    TangentialModel::kMindlinRescaleForce};
+
+/// Runs a case to its end with the given tangential model; returns the initial particles.
+std::vector<ParticleSpec> run_to_end(const std::string& name, TangentialModel model,
+                                     std::unique_ptr<Simulation>& sim, CaseConfig& c) {
+  c = read_case_file(case_file(name));
+  c.contacts.tangential = model;
+  std::vector<ParticleSpec> specs = generate_particles(c);
+  sim = std::make_unique<Simulation>(c, specs, MPI_COMM_WORLD);
+  while (sim->time_s() < c.end_time_s) sim->step();
+  return specs;
+}
+
+// ---- Test 4: a sphere on a plane, v_n = 5 m/s, v_t = 0.5-20 m/s. ----
+TEST(ChungOoiTest4, ObliqueImpactOnAPlaneSlidesAsARigidBody) {
+  for (const TangentialModel model : kModels) {
+    std::unique_ptr<Simulation> sim;
+    CaseConfig c;
+    const std::vector<ParticleSpec> specs = run_to_end("chung_ooi_test4", model, sim, c);
+    const double mu = *c.contacts.wall_friction, e = *c.contacts.wall_restitution;
+    const ParticleStore& p = sim->particles();
+    for (const ParticleSpec& s : specs) {
+      const std::size_t i = index_of(p, s.id);
+      const double v_t = s.velocity.x(), v_n = -s.velocity.z(), r = s.radius_m;
+      const double impulse = mu * (1 + e) * v_n;  // per unit mass
+      const std::string what =
+          "v_t = " + std::to_string(v_t) + " m/s, model " + std::to_string(static_cast<int>(model));
+      ASSERT_GT(p.x[i].z(), r) << what << ": still touching";
+      EXPECT_NEAR(p.v[i].z() / v_n, e, 1e-3) << what;
+      if (v_t >= 1.2 * 3.5 * impulse) {
+        EXPECT_NEAR(p.v[i].x(), v_t - impulse, 0.01 * impulse) << what;
+        EXPECT_NEAR(p.w[i].y(), 2.5 * impulse / r, 0.01 * 2.5 * impulse / r) << what;
+      } else {
+        EXPECT_LE(v_t - p.v[i].x(), impulse * (1 + 1e-9)) << what << ": Coulomb bound";
+        EXPECT_GT(v_t - p.v[i].x(), 0) << what << ": friction opposes the slip";
+      }
+    }
   }
 }
 
