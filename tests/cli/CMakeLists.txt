@@ -26,6 +26,16 @@ add_test(NAME cli_check_accepts_shipped_cases
           -DCASE=${PROJECT_SOURCE_DIR}/cases -P ${check_driver})
 set_tests_properties(cli_check_accepts_shipped_cases PROPERTIES LABELS unit TIMEOUT 120)
 
+# `grainflow check` prints the effective pair parameters: a wall of e = 1.0, mu = 0.2 under
+# particles of e = 0.5, mu = 0.4 gives the mean, e = 0.75, mu = 0.3 (no [contacts] table);
+# E* = 1e6 / (2 (1 - 0.09)) = 549451 Pa for both pairs of this one elastic material.
+add_test(NAME cli_check_prints_pair_parameters
+  COMMAND ${CMAKE_COMMAND} -DGRAINFLOW=$<TARGET_FILE:grainflow> -DMODE=prints
+          -DCASE=${PROJECT_SOURCE_DIR}/tests/data/run_cases/wall_pair_mean.toml
+          "-DEXPECT=particle-particle: E* = 549451 Pa, G* = 113122 Pa, e = 0.5, mu = 0.4, beta = -0.215454, tangential = history;mean of materials.particle and .wall): E* = 549451 Pa, G* = 113122 Pa, e = 0.75, mu = 0.3, beta = -0.0911905, tangential = history"
+          -P ${check_driver})
+set_tests_properties(cli_check_prints_pair_parameters PROPERTIES LABELS unit TIMEOUT 60)
+
 # `grainflow run` end to end: summary.json, a run that fails, and the command line itself.
 set(run_driver ${CMAKE_CURRENT_SOURCE_DIR}/run_case.cmake)
 set(run_cases ${PROJECT_SOURCE_DIR}/tests/data/run_cases)

@@ -4,6 +4,8 @@
 #     name and the text of the file's `# expect: <text>` line.
 #   cmake -DGRAINFLOW=/path/to/grainflow -DMODE=good -DCASE=directory -P check_cases.cmake
 #     every *.toml in the directory (at least one) must pass: exit code 0.
+#   cmake -DGRAINFLOW=... -DMODE=prints -DCASE=file.toml "-DEXPECT=text;text" -P check_cases.cmake
+#     the file must pass, and stdout hold every text of the list EXPECT.
 cmake_minimum_required(VERSION 3.25)
 
 foreach(var GRAINFLOW MODE CASE)
@@ -51,6 +53,15 @@ elseif(MODE STREQUAL "good")
   if(failures)
     message(FATAL_ERROR "grainflow check refused shipped cases:\n${failures}")
   endif()
+elseif(MODE STREQUAL "prints")
+  run_grainflow(r check "${CASE}")
+  if(NOT r_code STREQUAL "0")
+    message(FATAL_ERROR "grainflow check ${CASE}: exit code ${r_code}\n${r_err}")
+  endif()
+  foreach(text IN LISTS EXPECT)
+    require_contains("${r_out}" "${text}" "stdout")
+  endforeach()
+  message(STATUS "printed as expected:\n${r_out}")
 else()
-  message(FATAL_ERROR "MODE must be 'bad' or 'good', not '${MODE}'")
+  message(FATAL_ERROR "MODE must be 'bad', 'good' or 'prints', not '${MODE}'")
 endif()

@@ -34,3 +34,5 @@ find_package(Python3 REQUIRED COMPONENTS Interpreter)
 grainflow_unit_test(reference_lattice_test SOURCES reference_lattice_test.cpp)
 target_compile_definitions(reference_lattice_test PRIVATE
   GRAINFLOW_TEST_DATA="${PROJECT_SOURCE_DIR}/tests/data" GRAINFLOW_PYTHON="${Python3_EXECUTABLE}")
+grainflow_unit_test(lammps_data_test SOURCES lammps_data_test.cpp)
+target_compile_definitions(lammps_data_test PRIVATE GRAINFLOW_TEST_DATA="${PROJECT_SOURCE_DIR}/tests/data")
