@@ -63,3 +63,22 @@ target_compile_definitions(chung_ooi_test PRIVATE
 add_test(NAME chung_ooi_checks COMMAND chung_ooi_test)
 set_tests_properties(chung_ooi_checks PROPERTIES
   LABELS validation TIMEOUT 300 ENVIRONMENT "${GRAINFLOW_TEST_ENV}")
+
+# Chung & Ooi (2011) Test 5 (pairs of spheres) for each tangential model against LAMMPS, as
+# Test 6: `grainflow run` fixtures, then chung_ooi_test5_test.
+set(test5_out ${CMAKE_CURRENT_BINARY_DIR}/chung_ooi_test5)
+add_executable(chung_ooi_test5_test chung_ooi_test5_test.cpp)
+target_link_libraries(chung_ooi_test5_test PRIVATE grainflow_engine grainflow_test_main)
+foreach(model history mindlin_force mindlin_rescale mindlin_rescale_force)
+  add_test(NAME chung_ooi_test5_${model}_run
+    COMMAND $<TARGET_FILE:grainflow> run
+            ${PROJECT_SOURCE_DIR}/tests/data/validation_cases/chung_ooi_test5_${model}.toml
+            --output ${test5_out}/${model})
+  set_tests_properties(chung_ooi_test5_${model}_run PROPERTIES
+    LABELS validation TIMEOUT 120 ENVIRONMENT "${GRAINFLOW_TEST_ENV}"
+    FIXTURES_SETUP chung_ooi_test5)
+endforeach()
+add_test(NAME chung_ooi_test5_checks COMMAND chung_ooi_test5_test)
+set_tests_properties(chung_ooi_test5_checks PROPERTIES
+  LABELS validation TIMEOUT 60 FIXTURES_REQUIRED chung_ooi_test5
+  ENVIRONMENT "${GRAINFLOW_TEST_ENV};GRAINFLOW_TEST5_OUT=${test5_out};GRAINFLOW_TEST5_DATA=${PROJECT_SOURCE_DIR}/tests/data/lammps_reference/test5_pairs.data;GRAINFLOW_LAMMPS_TEST5=${PROJECT_SOURCE_DIR}/tests/data/lammps_reference/test5_lammps.csv")
