@@ -101,8 +101,7 @@ Simulation::Simulation(const CaseConfig& config, ParticleStore locals, std::int6
       store_(std::move(locals)),
       walls_(make_walls(config.walls)),
       list_(skin_of(config, max_radius_m_)),
-      forces_(HertzMindlin(combine(config.particle_material, config.particle_material)),
-              HertzMindlin(combine(config.particle_material, config.wall_material)), config.gravity,
+      forces_(HertzMindlin(particle_pair(config)), HertzMindlin(wall_pair(config)), config.gravity,
               walls_),
       integrator_(make_integrator(config.integrator, config.particle_material.restitution < 1 ||
                                                          config.wall_material.restitution < 1)),

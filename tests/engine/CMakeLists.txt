@@ -6,6 +6,7 @@ grainflow_unit_test(energy_conservation_test SOURCES energy_conservation_test.cp
 grainflow_unit_test(walls_test SOURCES walls_test.cpp)
 grainflow_unit_test(contact_model_test SOURCES contact_model_test.cpp)
 grainflow_unit_test(wall_contact_test SOURCES wall_contact_test.cpp)
+grainflow_unit_test(tangential_model_test SOURCES tangential_model_test.cpp)
 grainflow_unit_test(decomposition_test SOURCES decomposition_test.cpp)
 grainflow_unit_test(diagnostics_test SOURCES diagnostics_test.cpp)
 grainflow_mpi_test(exchange_test SOURCES exchange_test.cpp RANKS 1 2 3 4 5)
@@ -34,3 +35,5 @@ find_package(Python3 REQUIRED COMPONENTS Interpreter)
 grainflow_unit_test(reference_lattice_test SOURCES reference_lattice_test.cpp)
 target_compile_definitions(reference_lattice_test PRIVATE
   GRAINFLOW_TEST_DATA="${PROJECT_SOURCE_DIR}/tests/data" GRAINFLOW_PYTHON="${Python3_EXECUTABLE}")
+grainflow_unit_test(lammps_data_test SOURCES lammps_data_test.cpp)
+target_compile_definitions(lammps_data_test PRIVATE GRAINFLOW_TEST_DATA="${PROJECT_SOURCE_DIR}/tests/data")
