@@ -20,6 +20,7 @@
 
 #include "engine/communicator.hpp"
 #include "engine/errors.hpp"
+#include "engine/material.hpp"
 #include "engine/particle_fields.hpp"
 
 namespace grainflow {
@@ -482,6 +483,11 @@ std::uint64_t meta_hash(const CheckpointMeta& m) {
   h = mix(h, p.gravity);
   h = mix(h, p.domain_min);
   h = mix(h, p.domain_max);
+  if (m.version >= 2) {
+    h = mix(h, static_cast<std::uint64_t>(p.tangential));
+    h = mix(h, p.wall_pair_restitution);
+    h = mix(h, p.wall_pair_friction);
+  }
   return h;
 }
 
@@ -546,12 +552,25 @@ void write_meta(hid_t root, const CheckpointMeta& m, std::uint64_t checksum) {
   write_vec3(root, "gravity_m_s2", p.gravity);
   write_vec3(root, "domain_min_m", p.domain_min);
   write_vec3(root, "domain_max_m", p.domain_max);
+  write_string(root, "tangential_model", tangential_model_name(p.tangential));
+  write_double(root, "wall_pair_restitution", p.wall_pair_restitution);
+  write_double(root, "wall_pair_friction", p.wall_pair_friction);
   write_uint64(root, "checksum", checksum);
 }
 
 // Everything but the format and version, which the caller has checked. settled_time_s may come
 // back as NaN here: the checksum covers what is stored, the caller then reads NaN as "none".
-CheckpointMeta read_meta(const AttributeReader& r) {
+TangentialModel read_tangential(const AttributeReader& r) {
+  const std::string name = r.text("tangential_model");
+  for (const TangentialModel m :
+       {TangentialModel::kHistory, TangentialModel::kMindlinForce, TangentialModel::kMindlinRescale,
+        TangentialModel::kMindlinRescaleForce})
+    if (name == tangential_model_name(m)) return m;
+  throw Refusal(std::string(kReading) + "attribute 'tangential_model' is '" + name +
+                "', which names no tangential model");
+}
+
+CheckpointMeta read_meta(const AttributeReader& r, std::int64_t version) {
   CheckpointMeta m;
   m.case_name = r.text("case_name");
   m.step = r.integer("step");
@@ -577,6 +596,14 @@ CheckpointMeta read_meta(const AttributeReader& r) {
   p.gravity = r.vec3("gravity_m_s2");
   p.domain_min = r.vec3("domain_min_m");
   p.domain_max = r.vec3("domain_max_m");
+  if (version >= 2) {
+    p.tangential = read_tangential(r);
+    p.wall_pair_restitution = r.number("wall_pair_restitution");
+    p.wall_pair_friction = r.number("wall_pair_friction");
+  } else {
+    p.wall_pair_restitution = 0.5 * (p.particle_material.restitution + p.wall_material.restitution);
+    p.wall_pair_friction = 0.5 * (p.particle_material.friction + p.wall_material.friction);
+  }
   return m;
 }
 
@@ -665,6 +692,10 @@ CheckpointParameters parameters_of(const CaseConfig& config) {
   p.gravity = config.gravity;
   p.domain_min = config.domain_min;
   p.domain_max = config.domain_max;
+  p.tangential = config.contacts.tangential;
+  const PairMaterial wall = wall_pair(config);
+  p.wall_pair_restitution = wall.restitution;
+  p.wall_pair_friction = wall.friction;
   return p;
 }
 
@@ -832,11 +863,12 @@ CheckpointMeta read_checkpoint(const std::filesystem::path& path, ParticleStore&
                  if (format != kFormat)
                    throw Refusal("not a grainflow checkpoint (format '" + format + "')");
                  const std::int64_t version = attributes.integer("version");
-                 if (version != kCheckpointVersion)
+                 if (version < kOldestReadableCheckpointVersion || version > kCheckpointVersion)
                    throw Refusal("checkpoint version " + std::to_string(version) +
-                                 ", this grainflow reads version " +
+                                 ", this grainflow reads versions " +
+                                 std::to_string(kOldestReadableCheckpointVersion) + " to " +
                                  std::to_string(kCheckpointVersion));
-                 meta = read_meta(attributes);
+                 meta = read_meta(attributes, version);
                  meta.version = static_cast<int>(version);
                  stored_checksum = attributes.uint64("checksum");
 
@@ -972,6 +1004,13 @@ void require_compatible(const std::filesystem::path& path, const CheckpointMeta&
   vector("physics.gravity", saved.gravity, now.gravity, "m/s^2");
   material("materials.particle", saved.particle_material, now.particle_material);
   material("materials.wall", saved.wall_material, now.wall_material);
+  if (saved.tangential != now.tangential)
+    refuse("contacts.tangential",
+           std::string("\"") + tangential_model_name(saved.tangential) + "\"",
+           std::string("\"") + tangential_model_name(now.tangential) + "\"", "");
+  number("contacts.particle_wall.restitution", saved.wall_pair_restitution,
+         now.wall_pair_restitution, "");
+  number("contacts.particle_wall.friction", saved.wall_pair_friction, now.wall_pair_friction, "");
 }
 
 }  // namespace grainflow

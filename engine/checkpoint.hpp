@@ -15,7 +15,10 @@
 namespace grainflow {
 
 /// Bumped whenever the file layout changes; other versions are refused, never guessed at.
-inline constexpr int kCheckpointVersion = 1;
+inline constexpr int kCheckpointVersion = 2;
+/// Version 1 had no contact-model attributes: it is read as the tangential "history" model with
+/// the particle-wall pair at the mean of the two materials, what grainflow then always ran.
+inline constexpr int kOldestReadableCheckpointVersion = 1;
 
 /// The case values that the stored state depends on: a restart under different ones would
 /// continue another simulation than the one that was saved.
@@ -24,6 +27,9 @@ struct CheckpointParameters {
   IntegratorKind integrator = IntegratorKind::kGear5;
   MaterialConfig particle_material;
   MaterialConfig wall_material;
+  TangentialModel tangential = TangentialModel::kHistory;  ///< the springs' meaning depends on it
+  double wall_pair_restitution = 0;                        ///< of the particle-wall pair in use
+  double wall_pair_friction = 0;
   Vec3 gravity = Vec3::Zero();
   Vec3 domain_min = Vec3::Zero();
   Vec3 domain_max = Vec3::Zero();

@@ -45,7 +45,10 @@ class HertzMindlin {
   /// Evaluates the contact and advances its tangential spring by one step dt: `spring` is a
   /// displacement (m) or, for the *Force models, the elastic tangential force (N); a new contact
   /// starts from zero.
-  ContactForce evaluate(const ContactKinematics& c, Vec3& spring, double dt_s) const;
+  /// Always inlined: it runs once per contact per step, and a call would spill the pair loop's
+  /// registers (measured: about a tenth of the loop's instructions).
+  [[gnu::always_inline]] ContactForce evaluate(const ContactKinematics& c, Vec3& spring,
+                                               double dt_s) const;
 
   const PairMaterial& material() const { return m_; }
 

@@ -103,8 +103,8 @@ Simulation::Simulation(const CaseConfig& config, ParticleStore locals, std::int6
       list_(skin_of(config, max_radius_m_)),
       forces_(HertzMindlin(particle_pair(config)), HertzMindlin(wall_pair(config)), config.gravity,
               walls_),
-      integrator_(make_integrator(config.integrator, config.particle_material.restitution < 1 ||
-                                                         config.wall_material.restitution < 1)),
+      integrator_(make_integrator(config.integrator, particle_pair(config).restitution < 1 ||
+                                                         wall_pair(config).restitution < 1)),
       exchange_(comm),
       balancer_(config.decomposition, comm),
       step_(step),

@@ -31,6 +31,7 @@ set(HDF5_PREFER_PARALLEL TRUE)
 find_package(HDF5 REQUIRED COMPONENTS C)
 target_include_directories(checkpoint_test SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
 target_link_libraries(checkpoint_test PRIVATE ${HDF5_LIBRARIES})
+target_compile_definitions(checkpoint_test PRIVATE GRAINFLOW_TEST_DATA="${PROJECT_SOURCE_DIR}/tests/data")
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
 grainflow_unit_test(reference_lattice_test SOURCES reference_lattice_test.cpp)
 target_compile_definitions(reference_lattice_test PRIVATE

@@ -25,6 +25,7 @@
 #include <string>
 #include <vector>
 
+#include "engine/case_reader.hpp"
 #include "engine/communicator.hpp"
 #include "engine/contact_history.hpp"
 #include "engine/errors.hpp"
@@ -586,14 +587,40 @@ TEST(Checkpoint, RefusesAnotherVersion) {
   TempDir dir;
   const fs::path good = dir / "good.h5";
   write_random(good, 11, Layout{});
-  edit_copy(good, dir / "v2.h5", [](hid_t f) {
+  edit_copy(good, dir / "v3.h5", [](hid_t f) {
     const hid_t a = H5Aopen(f, "version", H5P_DEFAULT);
     ASSERT_GE(a, 0);
-    const int version = 2;
+    const int version = 3;
     ASSERT_GE(H5Awrite(a, H5T_NATIVE_INT, &version), 0);
     H5Aclose(a);
   });
-  expect_refused(dir / "v2.h5", "checkpoint version 2, this grainflow reads version 1");
+  expect_refused(dir / "v3.h5", "checkpoint version 3, this grainflow reads versions 1 to 2");
+}
+
+// A file of format version 1, written before checkpoints recorded the contact model, still
+// restarts: as the tangential "history" model with the wall pair at the mean of the materials,
+// which is what the engine then ran; its own case is compatible, another model is refused.
+TEST(Checkpoint, ReadsVersion1AsHistoryWithTheMeanWallPair) {
+  const fs::path file = fs::path(GRAINFLOW_TEST_DATA) / "checkpoints" / "version1.h5";
+  ParticleStore s;
+  const CheckpointMeta meta = read_checkpoint(file, s, MPI_COMM_WORLD);
+  EXPECT_EQ(meta.version, 1);
+  EXPECT_EQ(meta.particle_count, 60);
+  EXPECT_EQ(meta.parameters.tangential, TangentialModel::kHistory);
+  EXPECT_DOUBLE_EQ(meta.parameters.wall_pair_restitution, 0.7);
+  EXPECT_DOUBLE_EQ(meta.parameters.wall_pair_friction, 0.4);
+  std::int64_t n = static_cast<std::int64_t>(s.n_local());
+  MPI_Allreduce(MPI_IN_PLACE, &n, 1, MPI_INT64_T, MPI_SUM, MPI_COMM_WORLD);
+  EXPECT_EQ(n, 60);
+  for (std::size_t i = 0; i < s.n_local(); ++i) {
+    EXPECT_TRUE(s.x[i].allFinite() && s.x[i].z() > 0 && s.x[i].z() < 0.11) << s.id[i];
+    EXPECT_DOUBLE_EQ(s.inertia[i], 0.4 * s.mass[i] * s.radius[i] * s.radius[i]);
+  }
+  CaseConfig config =
+      read_case_file(fs::path(GRAINFLOW_TEST_DATA) / "checkpoints" / "version1_case.toml");
+  EXPECT_NO_THROW(require_compatible(file, meta, config));
+  config.contacts.tangential = TangentialModel::kMindlinForce;
+  EXPECT_THROW(require_compatible(file, meta, config), InputError);
 }
 
 TEST(Checkpoint, RefusesInconsistentDatasets) {
@@ -781,6 +808,17 @@ TEST_F(Compatibility, TimeStep) {
             "run/filled.h5: checkpoint was written with time.step = 3e-05 s; the case has 1e-05 s");
   c.time_step_s = std::nextafter(3e-5, 1.0);  // bitwise, not approximately
   EXPECT_NE(refusal(c).find("time.step = 3e-05 s"), std::string::npos) << refusal(c);
+}
+
+TEST_F(Compatibility, TangentialModelAndWallPair) {
+  CaseConfig c = config;
+  c.contacts.tangential = TangentialModel::kMindlinForce;
+  EXPECT_EQ(refusal(c),
+            "run/filled.h5: checkpoint was written with contacts.tangential = \"history\"; the "
+            "case has \"mindlin_force\"");
+  c = config;
+  c.contacts.wall_friction = 0.1;
+  EXPECT_NE(refusal(c).find("contacts.particle_wall.friction"), std::string::npos) << refusal(c);
 }
 
 TEST_F(Compatibility, Integrator) {
