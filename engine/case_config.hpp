@@ -130,9 +130,9 @@ struct InsituConfig {
 struct NeighbourConfig {
   std::optional<double> skin_m;  ///< absent: kDefaultSkinFraction of the largest diameter
 };
-/// The default skin as a fraction of the largest diameter (chosen on the peers' windows,
-/// docs/performance.md).
-inline constexpr double kDefaultSkinFraction = 0.25;
+/// The default skin as a fraction of the largest diameter: 1.06 mm for the reference hopper,
+/// the fastest of 0.35-2 mm on its 20k discharge window (docs/performance.md).
+inline constexpr double kDefaultSkinFraction = 0.45;
 
 struct CaseConfig {
   std::string source_path;  ///< the file it was read from, for messages
