@@ -105,6 +105,10 @@ void ContactHistory::assign_counts(std::span<const std::uint32_t> counts) {
     count_[i] = static_cast<std::uint8_t>(counts[i]);
     total += counts[i];
   }
+  // Room for the histories that migrants and ghosts bring before the next build, so that the
+  // flat arrays do not double.
+  partner_.reserve(total + total / 4 + 64);
+  spring_.reserve(total + total / 4 + 64);
   partner_.assign(total, 0);
   spring_.assign(total, Vec3::Zero());
   live_ = total;

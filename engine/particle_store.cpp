@@ -36,6 +36,9 @@ void permute(std::vector<T>& field, std::span<const std::size_t> order) {
 }  // namespace
 
 void ParticleStore::resize(std::size_t n) {
+  // Ghosts appended after a re-sort (which leaves every array exactly full) would otherwise
+  // double every array's capacity: grow by an eighth instead.
+  if (n > id.capacity()) reserve(n + n / 8 + 16);
   for_each_stored(*this, kAllFields, [&](const auto& field, auto& array) {
     array.resize(n, zero_value<typename std::decay_t<decltype(field)>::value_type>());
   });

@@ -275,7 +275,7 @@ table() {  # table N RUNS.TSV: the markdown table of one size
   dirty=$(git -C "$repo" --no-optional-locks status --porcelain --untracked-files=no 2>/dev/null | head -c1)
   [[ -n $dirty ]] && describe+="-dirty"
   N=$1 NWIN=$w_nwin START=$w_start END=$w_end REPS=$reps HOST=$(uname -n) DESCRIBE=$describe \
-    BUILD=$build LABEL=${LABEL:-} WHEN=$(date -u '+%Y-%m-%d %H:%M UTC') python3 - "$2" <<'EOF'
+    BUILD=$build BUILT=$(date -u -r "$grainflow" '+%Y-%m-%d %H:%M UTC') LABEL=${LABEL:-} WHEN=$(date -u '+%Y-%m-%d %H:%M UTC') python3 - "$2" <<'EOF'
 import csv, os, statistics, sys
 e = os.environ
 rows = list(csv.DictReader(open(sys.argv[1]), delimiter="\t"))
@@ -298,8 +298,9 @@ def base1(code, config):  # the 1-rank run a 2-rank run's efficiency is measured
 print("### Reference hopper, N = %s: %s-step window, t = %s–%s s (from 0.06 s after the orifice opens)"
       % (e["N"], e["NWIN"], e["START"], e["END"]))
 print()
-print("%s on `%s`, grainflow `%s` (build %s); median of %s repetition(s), interleaved.%s"
-      % (e["WHEN"], e["HOST"], e["DESCRIBE"], e["BUILD"], e["REPS"],
+print("%s on `%s`; repository at `%s` (git describe when timed); binary %s/insitu/grainflow built"
+      " %s; median of %s repetition(s), interleaved.%s"
+      % (e["WHEN"], e["HOST"], e["DESCRIBE"], e["BUILD"], e["BUILT"], e["REPS"],
          " **%s.**" % e["LABEL"] if e["LABEL"] else ""))
 print()
 print("| code | ranks | configuration | median M particle-steps/s | min – max | / LIGGGHTS | 2-rank efficiency | reproducible / default | discharge rate kg/s (median) |")
