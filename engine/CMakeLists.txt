@@ -6,6 +6,7 @@ add_library(grainflow_engine
   case_reader_materials.cpp
   cell_grid.cpp
   checkpoint.cpp
+  checkpoint_compatibility.cpp
   checkpoint_writer.cpp
   contact_forces.cpp
   contact_history.cpp

@@ -35,6 +35,9 @@ struct CheckpointParameters {
   Vec3 domain_max = Vec3::Zero();
 };
 
+/// The case-file (and checkpoint) name of an integrator: "gear5" or "velocity_verlet".
+const char* integrator_name(IntegratorKind kind);
+
 /// The parameters of a case, as a checkpoint records them.
 CheckpointParameters parameters_of(const CaseConfig& config);
 
