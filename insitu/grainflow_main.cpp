@@ -119,8 +119,8 @@ int run(const std::string& case_path, const std::filesystem::path& output_dir,
                 << " s simulated in " << summary.wall_time_s << " s wall on " << summary.ranks
                 << (summary.ranks == 1 ? " rank" : " ranks") << ", imbalance "
                 << summary.imbalance_final << ", " << summary.rebalances << " rebalances, "
-                << summary.particle_steps_per_second << " particle-steps/s, "
-                << summary.list_builds << " neighbour-list builds" << std::endl;
+                << summary.particle_steps_per_second << " particle-steps/s, " << summary.list_builds
+                << " neighbour-list builds" << std::endl;
       std::cout << std::setprecision(3) << "memory: " << summary.bytes_per_particle
                 << " B per particle (peak RSS " << summary.peak_resident_bytes / 1e9 << " GB on "
                 << summary.ranks << (summary.ranks == 1 ? " rank, " : " ranks, ")
