@@ -12,7 +12,6 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
-#include <cstdlib>
 #include <filesystem>
 #include <map>
 #include <string>
@@ -24,20 +23,12 @@
 #include "engine/lammps_data.hpp"
 #include "engine/particle_store.hpp"
 #include "support/csv_file.hpp"
+#include "support/env_path.hpp"
 
 namespace grainflow {
 namespace {
 
 namespace fs = std::filesystem;
-
-fs::path from_env(const char* name) {
-  const char* value = std::getenv(name);
-  if (value == nullptr || *value == '\0') {
-    ADD_FAILURE() << name << " is not set";
-    return {};
-  }
-  return value;
-}
 
 struct Rebound {
   Vec3 v = Vec3::Zero();
@@ -59,10 +50,11 @@ double spin_share(double vt) {
 constexpr double kVxTolerance = 2e-3;  // m/s
 
 TEST(ChungOoiTest5, PairsAgreeWithLammpsForEveryTangentialModel) {
-  const fs::path out = from_env("GRAINFLOW_TEST5_OUT");
-  const std::vector<testing::CsvRow> rows = testing::read_csv(from_env("GRAINFLOW_LAMMPS_TEST5"));
+  const fs::path out = testing::path_from_env("GRAINFLOW_TEST5_OUT");
+  const std::vector<testing::CsvRow> rows =
+      testing::read_csv(testing::path_from_env("GRAINFLOW_LAMMPS_TEST5"));
   std::map<std::uint64_t, double> vt_of_pair;  // first sphere's id -> relative v_t
-  for (const ParticleSpec& p : read_lammps_data(from_env("GRAINFLOW_TEST5_DATA")))
+  for (const ParticleSpec& p : read_lammps_data(testing::path_from_env("GRAINFLOW_TEST5_DATA")))
     if (p.id % 2 == 1) vt_of_pair[p.id] = 2 * p.velocity.z();
   const double spin_scale = 5 * 0.092 * 1.98 * 5.0 / (4 * 2.5e-3);
   for (const std::string model :

@@ -12,7 +12,6 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -27,6 +26,7 @@
 #include "engine/lammps_data.hpp"
 #include "engine/particle_store.hpp"
 #include "support/csv_file.hpp"
+#include "support/env_path.hpp"
 
 namespace grainflow {
 namespace {
@@ -52,15 +52,6 @@ double lammps_tolerance(int angle_deg) {
   return 0.005;
 }
 constexpr double kRigidBodyTolerance = 0.01;  // relative: the short elastic start is not rigid
-
-fs::path from_env(const char* name) {
-  const char* value = std::getenv(name);
-  if (value == nullptr || *value == '\0') {
-    ADD_FAILURE() << name << " is not set";
-    return {};
-  }
-  return value;
-}
 
 struct Rebound {
   double angle_deg = 0;
@@ -111,10 +102,11 @@ class Test6 : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(Test6, AgreesWithLammpsAndWithRigidBodySliding) {
   const std::string model = GetParam();
-  const fs::path out = from_env("GRAINFLOW_TEST6_OUT");
+  const fs::path out = testing::path_from_env("GRAINFLOW_TEST6_OUT");
   const std::map<int, Rebound> ours =
-      grainflow_rebounds(out / model, from_env("GRAINFLOW_TEST6_DATA"));
-  const std::map<int, Rebound> lammps = lammps_rebounds(from_env("GRAINFLOW_LAMMPS_TEST6"), model);
+      grainflow_rebounds(out / model, testing::path_from_env("GRAINFLOW_TEST6_DATA"));
+  const std::map<int, Rebound> lammps =
+      lammps_rebounds(testing::path_from_env("GRAINFLOW_LAMMPS_TEST6"), model);
   ASSERT_EQ(ours.size(), 12u) << "one sphere per angle";
   ASSERT_EQ(lammps.size(), 12u) << "LAMMPS reference rows of " << model;
 
