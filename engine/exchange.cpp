@@ -200,7 +200,6 @@ void Exchange::build_ghosts(ParticleStore& p, const Decomposition& d, double cut
   if (!d.boxes_at_least(cutoff_m))
     throw std::logic_error("Exchange::build_ghosts: a box is narrower than the cutoff");
   rounds_.clear();
-  build_bytes_ = 0;
   for (int axis = 0; axis < 3; ++axis) {
     if (d.grid()[axis] == 1) continue;
     FaceRound& round = rounds_.emplace_back();
@@ -246,7 +245,6 @@ void Exchange::build_round(ParticleStore& p, FaceRound& round, const Box& box, d
   offset = 0;
   for (const std::uint32_t i : round.send_high)
     offset += pack_ghost(p, i, send_high_.data() + offset);
-  build_bytes_ += low_bytes + high_bytes;
   wait_all();
 
   recv_low_.resize(static_cast<std::size_t>(recv_low_meta[0]));
@@ -264,7 +262,6 @@ void Exchange::build_round(ParticleStore& p, FaceRound& round, const Box& box, d
 
 void Exchange::update_ghosts(ParticleStore& p) {
   const std::size_t record = fixed_bytes(p, kGhostUpdate);
-  update_bytes_ = 0;
   for (const FaceRound& round : rounds_) {
     send_low_.resize(round.send_low.size() * record);
     send_high_.resize(round.send_high.size() * record);
@@ -274,7 +271,6 @@ void Exchange::update_ghosts(ParticleStore& p) {
     for (const std::uint32_t i : round.send_low) o = put_fields(p, i, kGhostUpdate, o);
     o = send_high_.data();
     for (const std::uint32_t i : round.send_high) o = put_fields(p, i, kGhostUpdate, o);
-    update_bytes_ += send_low_.size() + send_high_.size();
     post_faces(round.low, round.high, kTagUpdateBase + 2 * round.axis, recv_low_, recv_high_,
                send_low_, send_high_);
     wait_all();

@@ -39,10 +39,6 @@ class Exchange {
   /// non-blocking messages to face neighbours only, no collective.
   void update_ghosts(ParticleStore& p);
 
-  /// Bytes sent by this rank in the last build and in the last update (for diagnostics).
-  std::size_t ghost_build_bytes() const { return build_bytes_; }
-  std::size_t ghost_update_bytes() const { return update_bytes_; }
-
  private:
   /// One axis of the ghost build: the indices sent down (low) and up (high), and the ghosts
   /// received from below and above, [first, first + n_low) then n_high more.
@@ -76,7 +72,6 @@ class Exchange {
   // Ghosts: the rounds of the last build, and one face pair's buffers.
   std::vector<FaceRound> rounds_;
   std::vector<std::byte> send_low_, send_high_, recv_low_, recv_high_;
-  std::size_t build_bytes_ = 0, update_bytes_ = 0;
 };
 
 }  // namespace grainflow

@@ -52,7 +52,6 @@ class NeighborList {
   /// Largest distance any local has moved since the build, squared, m^2.
   double max_displacement2_m2(const ParticleStore& p) const;
   double skin_m() const { return skin_m_; }
-  bool built() const { return built_; }
 
   std::span<NeighborPair> pairs() { return pairs_; }
   std::span<const NeighborPair> pairs() const { return pairs_; }
