@@ -26,6 +26,7 @@ grainflow_mpi_test(restart_mpi_test SOURCES restart_mpi_test.cpp RANKS 2 3)
 target_compile_definitions(restart_mpi_test
                            PRIVATE GRAINFLOW_TEST_DATA="${PROJECT_SOURCE_DIR}/tests/data")
 grainflow_mpi_test(checkpoint_test SOURCES checkpoint_test.cpp RANKS 1 2 3)
+grainflow_unit_test(checkpoint_compatibility_test SOURCES checkpoint_compatibility_test.cpp)
 # The test damages checkpoints through HDF5 itself: the same parallel build the engine links.
 set(HDF5_PREFER_PARALLEL TRUE)
 find_package(HDF5 REQUIRED COMPONENTS C)
