@@ -74,11 +74,23 @@ ContactForces::ContactForces(HertzMindlin particle_law, HertzMindlin wall_law, V
 
 ContactCounts ContactForces::compute(ParticleStore& p, NeighborList& list, double t_s,
                                      double dt_s) const {
+  ContactCounts counts = compute_local(p, list, t_s, dt_s);
+  counts.particle_pairs += add_remaining_pairs(p, list, dt_s);
+  return counts;
+}
+
+ContactCounts ContactForces::compute_local(ParticleStore& p, NeighborList& list, double t_s,
+                                           double dt_s) const {
   add_gravity(p);
   ContactCounts counts;
-  counts.particle_pairs = add_pair_forces(p, list, dt_s);
+  counts.particle_pairs = add_pair_forces(p, list, list.pairs(ListPart::kLocalOnly), dt_s);
   counts.wall = add_wall_forces(p, list, t_s, dt_s);
   return counts;
+}
+
+std::int64_t ContactForces::add_remaining_pairs(ParticleStore& p, NeighborList& list,
+                                                double dt_s) const {
+  return add_pair_forces(p, list, list.pairs(ListPart::kRest), dt_s);
 }
 
 void ContactForces::add_gravity(ParticleStore& p) const {
@@ -90,7 +102,7 @@ void ContactForces::add_gravity(ParticleStore& p) const {
 }
 
 std::int64_t ContactForces::add_pair_forces(ParticleStore& p, NeighborList& list,
-                                            double dt_s) const {
+                                            std::span<NeighborPair> pairs, double dt_s) const {
   const std::size_t n_local = p.n_local();
   // Raw pointers: the compiler then keeps them in registers across the force updates.
   const Vec3* const x = p.x.data();
@@ -102,7 +114,7 @@ std::int64_t ContactForces::add_pair_forces(ParticleStore& p, NeighborList& list
   Vec3* const torque = p.torque.data();
   std::int32_t* const contacts = p.contacts.data();
   std::int64_t owned_pairs = 0;
-  for (NeighborPair& pair : list.pairs()) {
+  for (NeighborPair& pair : pairs) {
     const std::size_t i = pair.i, j = pair.j;
     const Vec3 d = x[i] - x[j];
     const double r_i = radius[i], r_j = radius[j];

@@ -1,6 +1,7 @@
 #pragma once
 // Sums gravity, particle–particle and particle–wall contact forces and torques into the store.
 #include <cstdint>
+#include <span>
 #include <vector>
 
 #include "engine/contact_model.hpp"
@@ -29,11 +30,18 @@ class ContactForces {
   ContactForces(HertzMindlin particle_law, HertzMindlin wall_law, Vec3 gravity,
                 const std::vector<PolygonWall>& walls);
 
+  /// Everything: compute_local, then add_remaining_pairs.
   ContactCounts compute(ParticleStore& p, NeighborList& list, double t_s, double dt_s) const;
+  /// Gravity, the pairs of ListPart::kLocalOnly and the walls: what reads no ghost, and so can
+  /// run while the ghosts' positions are in flight.
+  ContactCounts compute_local(ParticleStore& p, NeighborList& list, double t_s, double dt_s) const;
+  /// The pairs of ListPart::kRest (those with a ghost; all of them in reproducible mode).
+  std::int64_t add_remaining_pairs(ParticleStore& p, NeighborList& list, double dt_s) const;
 
  private:
   void add_gravity(ParticleStore& p) const;
-  std::int64_t add_pair_forces(ParticleStore& p, NeighborList& list, double dt_s) const;
+  std::int64_t add_pair_forces(ParticleStore& p, NeighborList& list, std::span<NeighborPair> pairs,
+                               double dt_s) const;
   std::int64_t add_wall_forces(ParticleStore& p, NeighborList& list, double t_s, double dt_s) const;
 
   HertzMindlin particle_law_;

@@ -261,20 +261,26 @@ void Exchange::build_round(ParticleStore& p, FaceRound& round, const Box& box, d
 }
 
 void Exchange::update_ghosts(ParticleStore& p) {
-  const std::size_t record = fixed_bytes(p, kGhostUpdate);
-  for (const FaceRound& round : rounds_) {
-    send_low_.resize(round.send_low.size() * record);
-    send_high_.resize(round.send_high.size() * record);
-    recv_low_.resize(round.n_low * record);
-    recv_high_.resize(round.n_high * record);
-    std::byte* o = send_low_.data();
-    for (const std::uint32_t i : round.send_low) o = put_fields(p, i, kGhostUpdate, o);
-    o = send_high_.data();
-    for (const std::uint32_t i : round.send_high) o = put_fields(p, i, kGhostUpdate, o);
-    post_faces(round.low, round.high, kTagUpdateBase + 2 * round.axis, recv_low_, recv_high_,
-               send_low_, send_high_);
+  start_ghost_update(p);
+  finish_ghost_update(p);
+}
+
+void Exchange::start_ghost_update(const ParticleStore& p) {
+  if (update_in_flight_) throw std::logic_error("Exchange: a ghost update is already in flight");
+  if (rounds_.empty()) return;
+  post_update_round(p, rounds_.front());
+  update_in_flight_ = true;
+}
+
+void Exchange::finish_ghost_update(ParticleStore& p) {
+  if (rounds_.empty()) return;
+  if (!update_in_flight_) throw std::logic_error("Exchange: no ghost update in flight");
+  update_in_flight_ = false;
+  // Ghosts of a round are forwarded by the next: each round must be in before the next packs.
+  for (std::size_t r = 0; r < rounds_.size(); ++r) {
+    if (r > 0) post_update_round(p, rounds_[r]);
     wait_all();
-    // Ghosts of this round are forwarded by the next: they must be fresh before it packs.
+    const FaceRound& round = rounds_[r];
     const std::byte* c = recv_low_.data();
     for (std::size_t k = 0; k < round.n_low; ++k)
       c = get_fields(p, round.first + k, kGhostUpdate, c);
@@ -282,6 +288,20 @@ void Exchange::update_ghosts(ParticleStore& p) {
     for (std::size_t k = 0; k < round.n_high; ++k)
       c = get_fields(p, round.first + round.n_low + k, kGhostUpdate, c);
   }
+}
+
+void Exchange::post_update_round(const ParticleStore& p, const FaceRound& round) {
+  const std::size_t record = fixed_bytes(p, kGhostUpdate);
+  send_low_.resize(round.send_low.size() * record);
+  send_high_.resize(round.send_high.size() * record);
+  recv_low_.resize(round.n_low * record);
+  recv_high_.resize(round.n_high * record);
+  std::byte* o = send_low_.data();
+  for (const std::uint32_t i : round.send_low) o = put_fields(p, i, kGhostUpdate, o);
+  o = send_high_.data();
+  for (const std::uint32_t i : round.send_high) o = put_fields(p, i, kGhostUpdate, o);
+  post_faces(round.low, round.high, kTagUpdateBase + 2 * round.axis, recv_low_, recv_high_,
+             send_low_, send_high_);
 }
 
 }  // namespace grainflow

@@ -38,6 +38,13 @@ class Exchange {
   /// the last build from their owners, into the same slots: the same face-by-face rounds,
   /// non-blocking messages to face neighbours only, no collective.
   void update_ghosts(ParticleStore& p);
+  /// update_ghosts in two halves, so that work reading no ghost can run while the messages
+  /// travel: start packs and posts the first round (the store may be read, and its non-ghost
+  /// fields written, until finish); finish waits, unpacks and runs the later rounds, each after
+  /// the one whose ghosts it forwards. Every start must be finished, also when the work between
+  /// them throws.
+  void start_ghost_update(const ParticleStore& p);
+  void finish_ghost_update(ParticleStore& p);
 
  private:
   /// One axis of the ghost build: the indices sent down (low) and up (high), and the ghosts
@@ -56,6 +63,7 @@ class Exchange {
                   std::span<const std::byte> send_high);
   void wait_all();
   void build_round(ParticleStore& p, FaceRound& round, const Box& box, double cutoff_m);
+  void post_update_round(const ParticleStore& p, const FaceRound& round);
 
   MPI_Comm comm_;
   int rank_ = 0;
@@ -71,6 +79,7 @@ class Exchange {
 
   // Ghosts: the rounds of the last build, and one face pair's buffers.
   std::vector<FaceRound> rounds_;
+  bool update_in_flight_ = false;
   std::vector<std::byte> send_low_, send_high_, recv_low_, recv_high_;
 };
 

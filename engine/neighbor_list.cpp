@@ -77,14 +77,19 @@ void NeighborList::build_pairs(const ParticleStore& p, const CellGrid& grid, boo
   const std::size_t previous = pairs_.size();
   pairs_.clear();
   pairs_.reserve(previous + previous / 8);
+  std::vector<NeighborPair> with_ghost;  // after the pairs of two locals
+  with_ghost.reserve(previous - local_only_pairs_ + (previous - local_only_pairs_) / 8);
   const auto n_local = static_cast<std::uint32_t>(n_local_);
   grid.for_each_candidate_pair([&](std::uint32_t a, std::uint32_t b) {
     if (a >= n_local && b >= n_local) return;  // two ghosts: their owners see the pair
     const double reach = p.radius[a] + p.radius[b] + skin_m_;
     if ((p.x[a] - p.x[b]).squaredNorm() >= reach * reach) return;
     const bool a_first = p.id[a] < p.id[b];
-    pairs_.push_back({a_first ? a : b, a_first ? b : a, kNoSpring});
+    const NeighborPair pair{a_first ? a : b, a_first ? b : a, kNoSpring};
+    (a < n_local && b < n_local ? pairs_ : with_ghost).push_back(pair);
   });
+  local_only_pairs_ = by_ids ? 0 : pairs_.size();
+  pairs_.insert(pairs_.end(), with_ghost.begin(), with_ghost.end());
   if (by_ids) sort_by_ids(pairs_, p);
   trim(pairs_);
   for (NeighborPair& pair : pairs_) pair.slot = spring_from(p.history, pair.i, p.id[pair.j]);

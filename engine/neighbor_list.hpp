@@ -29,6 +29,10 @@ struct WallCandidate {
 
 inline constexpr std::int32_t kNoSpring = -1;
 
+/// The two parts of the list: the pairs of two locals, which can be evaluated while the
+/// ghosts' positions are still in flight, and the rest (in reproducible mode: every pair).
+enum class ListPart { kLocalOnly, kRest };
+
 /// Built from the cell grid at a build step (as LAMMPS' `neighbor SKIN bin` with
 /// `neigh_modify check yes`): pairs of a local with a local or a ghost whose centres are closer
 /// than r_i + r_j + skin, and per local the walls closer than r + skin/2. It stays valid while
@@ -40,9 +44,10 @@ class NeighborList {
   explicit NeighborList(double skin_m) : skin_m_(skin_m) {}
 
   /// Builds the lists for the store's locals and ghosts (grid binned on all of them) and moves
-  /// every spring from the store's history into a slot, leaving the history empty. With
-  /// `by_ids`, pairs are ordered by (id_i, id_j): each particle then meets its partners in
-  /// increasing id order, whatever the storage order (reproducible mode).
+  /// every spring from the store's history into a slot, leaving the history empty. The pairs
+  /// of two locals come first (ListPart::kLocalOnly). With `by_ids`, all pairs are in kRest,
+  /// ordered by (id_i, id_j): each particle then meets its partners in increasing id order,
+  /// whatever the storage order (reproducible mode).
   void build(ParticleStore& p, CellGrid& grid, const WallIndex& wall_index,
              const std::vector<PolygonWall>& walls, double t_s, bool by_ids);
   /// Writes the springs in use back into the histories of the locals that own them (the
@@ -55,6 +60,10 @@ class NeighborList {
 
   std::span<NeighborPair> pairs() { return pairs_; }
   std::span<const NeighborPair> pairs() const { return pairs_; }
+  std::span<NeighborPair> pairs(ListPart part) {
+    return part == ListPart::kLocalOnly ? pairs().first(local_only_pairs_)
+                                        : pairs().subspan(local_only_pairs_);
+  }
   /// Wall candidates of local i.
   std::span<WallCandidate> walls_of(std::size_t i) {
     return {wall_candidates_.data() + wall_begin_[i], wall_begin_[i + 1] - wall_begin_[i]};
@@ -78,6 +87,7 @@ class NeighborList {
   std::int64_t builds_ = 0;
   std::size_t n_local_ = 0;
   std::vector<NeighborPair> pairs_;
+  std::size_t local_only_pairs_ = 0;       // pairs_[0, local_only_pairs_) are ListPart::kLocalOnly
   std::vector<std::uint32_t> wall_begin_;  // n_local + 1 offsets into wall_candidates_
   std::vector<WallCandidate> wall_candidates_;
   std::vector<Vec3> springs_;  // slots; those of ended contacts are stale until the next build

@@ -183,8 +183,24 @@ void Simulation::rebuild(double& comm_s) {
   list_.build(store_, *grid_, *wall_index_, walls_, time_s_, config_.decomposition.reproducible);
 }
 
-void Simulation::evaluate_forces(double spring_dt_s) {
-  last_contacts_ = forces_.compute(store_, list_, time_s_, spring_dt_s);
+Simulation::GhostWait Simulation::evaluate_forces(double spring_dt_s, bool ghosts_in_flight) {
+  ContactCounts counts;
+  try {
+    counts = forces_.compute_local(store_, list_, time_s_, spring_dt_s);
+  } catch (...) {
+    if (ghosts_in_flight) exchange_.finish_ghost_update(store_);  // no message left pending
+    throw;
+  }
+  GhostWait wait;
+  if (ghosts_in_flight) {
+    // Both clocks: a rank that shares a core waits longer than it polls.
+    const double wall_start = wall_time_s(), cpu_start = thread_cpu_time_s();
+    exchange_.finish_ghost_update(store_);
+    wait = {wall_time_s() - wall_start, thread_cpu_time_s() - cpu_start};
+  }
+  counts.particle_pairs += forces_.add_remaining_pairs(store_, list_, spring_dt_s);
+  last_contacts_ = counts;
+  return wait;
 }
 
 void Simulation::notify_start() {
@@ -201,7 +217,7 @@ void Simulation::notify_start() {
   // restart) must not add a spring increment that the uninterrupted run never made.
   collectively([&] {
     try {
-      evaluate_forces(0.0);
+      evaluate_forces(0.0, false);
     } catch (const RunError& e) {
       throw RunError("at the start: " + std::string(e.what()));
     }
@@ -247,7 +263,8 @@ void Simulation::step() {
   double start = wall_time_s();
   moved2 = agree_on_failures_and_displacement(failure, moved2);
   double comm_s = wall_time_s() - start;
-  if (rebuild_due(moved2)) {
+  const bool rebuilding = rebuild_due(moved2);
+  if (rebuilding) {
     // The CPU time of a build less its messages (polled, so CPU time there is wall time).
     const double build_start = thread_cpu_time_s();
     double build_comm_s = 0;
@@ -256,19 +273,21 @@ void Simulation::step() {
     compute_s += std::max(0.0, thread_cpu_time_s() - build_start - build_comm_s);
   } else {
     start = wall_time_s();
-    exchange_.update_ghosts(store_);
+    exchange_.start_ghost_update(store_);
     comm_s += wall_time_s() - start;
   }
   const double forces_start = thread_cpu_time_s();
   // A failure here is reported at the next step's reduction (or at finish), with this step
   // named, so that a step stays one collective.
+  GhostWait wait;
   try {
-    evaluate_forces(dt_s_);
+    wait = evaluate_forces(dt_s_, !rebuilding);
   } catch (const std::exception& e) {
     pending_failure_ = step_context() + e.what();
   }
   if (pending_failure_.empty()) integrator_->correct(store_, dt_s_);
-  last_compute_time_s_ = compute_s + (thread_cpu_time_s() - forces_start);
+  comm_s += wait.wall_s;
+  last_compute_time_s_ = compute_s + (thread_cpu_time_s() - forces_start - wait.cpu_s);
   last_comm_time_s_ = comm_s;
   balancer_.record(last_compute_time_s_, store_);
   for (Observer* o : observers_) o->on_step(view());

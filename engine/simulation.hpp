@@ -1,6 +1,7 @@
 #pragma once
 // The time loop: predict; at a neighbour-list build migrate, rebalance, rebuild ghosts and the
-// list, otherwise refresh the ghosts; contacts and forces; correct; observe.
+// list, otherwise refresh the ghosts while the pairs without ghosts are evaluated; the pairs
+// with ghosts; correct; observe.
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -101,7 +102,15 @@ class Simulation {
   bool rebuild_due(double max_displacement2_m2);
   void rebuild(double& comm_s);
   void use_grid_of_my_box();
-  void evaluate_forces(double spring_dt_s);
+  /// Time spent waiting for the ghosts, s: wall time (communication) and the thread CPU time
+  /// polled meanwhile (not compute).
+  struct GhostWait {
+    double wall_s = 0;
+    double cpu_s = 0;
+  };
+  /// With ghosts_in_flight, finishes the ghost update started before, once the work that reads
+  /// no ghost is done.
+  GhostWait evaluate_forces(double spring_dt_s, bool ghosts_in_flight);
   void collectively(const std::function<void()>& work) const;
   double agree_on_failures_and_displacement(const std::string& failure,
                                             double max_displacement2_m2);

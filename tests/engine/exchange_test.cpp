@@ -570,47 +570,56 @@ TEST(Exchange, HaloHoldsExactlyTheParticlesNearMyBox) {
 
 // Between builds the owners move their particles a little; the update must bring every ghost
 // the owner's new x, v, w (edge and corner ghosts forwarded through earlier axes included) and
-// leave everything else of it as built.
+// leave everything else of it as built; also when done in two halves with work on the locals
+// between them (the overlap of the time step), on grids of one, two and three axes.
 TEST(Exchange, GhostUpdateRefreshesEverySlotFromItsOwner) {
   const int me = world_rank(), ranks = world_size();
-  for (const auto& grid : grids(ranks)) {
-    const Decomposition d = make_decomposition(grid, true);
-    ParticleStore all = make_set(d, 53);
-    ParticleStore start =
-        subset(all, [&](std::size_t j) { return static_cast<int>(all.id[j] % ranks) == me; });
-    Exchange ex(MPI_COMM_WORLD);
-    Checks checks;
-    ParticleStore s = migrate_and_check(ex, d, all, std::move(start), checks);
-    ex.build_ghosts(s, d, kCutoff);
-    const std::vector<std::uint64_t> ids(s.id.begin(), s.id.end());
-    // The same deterministic move on every rank, applied to the reference and to my locals.
-    const auto moved = [](std::uint64_t id, const Vec3& v) -> Vec3 {
-      const double t = static_cast<double>(id);
-      return Vec3(v.x() + 1e-5 * std::sin(t), v.y() + 1e-5 * std::cos(t), v.z() + 0.5e-5);
-    };
-    for (std::size_t j = 0; j < all.size(); ++j) {
-      all.x[j] = moved(all.id[j], all.x[j]);
-      all.v[j] = 2.0 * all.v[j];
-      all.w[j] = -all.w[j];
+  for (const auto& grid : grids(ranks))
+    for (const bool in_halves : {false, true}) {
+      const Decomposition d = make_decomposition(grid, true);
+      ParticleStore all = make_set(d, 53);
+      ParticleStore start =
+          subset(all, [&](std::size_t j) { return static_cast<int>(all.id[j] % ranks) == me; });
+      Exchange ex(MPI_COMM_WORLD);
+      Checks checks;
+      ParticleStore s = migrate_and_check(ex, d, all, std::move(start), checks);
+      ex.build_ghosts(s, d, kCutoff);
+      const std::vector<std::uint64_t> ids(s.id.begin(), s.id.end());
+      // The same deterministic move on every rank, applied to the reference and to my locals.
+      const auto moved = [](std::uint64_t id, const Vec3& v) -> Vec3 {
+        const double t = static_cast<double>(id);
+        return Vec3(v.x() + 1e-5 * std::sin(t), v.y() + 1e-5 * std::cos(t), v.z() + 0.5e-5);
+      };
+      for (std::size_t j = 0; j < all.size(); ++j) {
+        all.x[j] = moved(all.id[j], all.x[j]);
+        all.v[j] = 2.0 * all.v[j];
+        all.w[j] = -all.w[j];
+      }
+      for (std::size_t i = 0; i < s.n_local(); ++i) {
+        s.x[i] = moved(s.id[i], s.x[i]);
+        s.v[i] = 2.0 * s.v[i];
+        s.w[i] = -s.w[i];
+      }
+      if (in_halves) {
+        ex.start_ghost_update(s);
+        for (std::size_t i = 0; i < s.n_local(); ++i) s.force[i] = s.x[i];  // work meanwhile
+        ex.finish_ghost_update(s);
+      } else {
+        ex.update_ghosts(s);
+      }
+      checks.expect(std::equal(ids.begin(), ids.end(), s.id.begin(), s.id.end()), [] {
+        return std::string("the update changed which particles the slots hold");
+      });
+      for (std::size_t i = s.n_local(); i < s.size(); ++i) {
+        const std::size_t j = s.id[i] - 1;
+        const bool same = s.x[i] == all.x[j] && s.v[i] == all.v[j] && s.w[i] == all.w[j] &&
+                          s.radius[i] == all.radius[j] && s.mass[i] == all.mass[j];
+        checks.expect(same, [&] { return "ghost " + std::to_string(s.id[i]) + " not refreshed"; });
+      }
+      checks.expect(s.n_ghost() > 0 || ranks == 1,
+                    [] { return std::string("no ghosts: the test would prove nothing"); });
+      checks.finish(context(in_halves ? "ghost update in halves" : "ghost update", grid, true));
     }
-    for (std::size_t i = 0; i < s.n_local(); ++i) {
-      s.x[i] = moved(s.id[i], s.x[i]);
-      s.v[i] = 2.0 * s.v[i];
-      s.w[i] = -s.w[i];
-    }
-    ex.update_ghosts(s);
-    checks.expect(std::equal(ids.begin(), ids.end(), s.id.begin(), s.id.end()),
-                  [] { return std::string("the update changed which particles the slots hold"); });
-    for (std::size_t i = s.n_local(); i < s.size(); ++i) {
-      const std::size_t j = s.id[i] - 1;
-      const bool same = s.x[i] == all.x[j] && s.v[i] == all.v[j] && s.w[i] == all.w[j] &&
-                        s.radius[i] == all.radius[j] && s.mass[i] == all.mass[j];
-      checks.expect(same, [&] { return "ghost " + std::to_string(s.id[i]) + " not refreshed"; });
-    }
-    checks.expect(s.n_ghost() > 0 || ranks == 1,
-                  [] { return std::string("no ghosts: the test would prove nothing"); });
-    checks.finish(context("ghost update", grid, true));
-  }
 }
 
 TEST(Exchange, HaloRefusesBoxesNarrowerThanTheCutoff) {

@@ -91,6 +91,30 @@ TEST(NeighborList, HoldsExactlyThePairsWithinReachOnceInCanonicalOrientation) {
   }
 }
 
+// The pairs of two locals come first, so that they can be evaluated while the ghosts are in
+// flight; by ids there is one part only.
+TEST(NeighborList, PutsThePairsOfTwoLocalsFirst) {
+  for (const bool by_ids : {false, true}) {
+    Fixture f;
+    f.list.build(f.s, f.grid, f.index, f.walls, 0.0, by_ids);
+    const std::size_t n_local = f.s.n_local();
+    const auto local = f.list.pairs(ListPart::kLocalOnly);
+    const auto rest = f.list.pairs(ListPart::kRest);
+    EXPECT_EQ(local.size() + rest.size(), f.list.pairs().size());
+    for (const NeighborPair& p : local) EXPECT_TRUE(p.i < n_local && p.j < n_local);
+    std::size_t two_locals_in_rest = 0;
+    for (const NeighborPair& p : rest) two_locals_in_rest += p.i < n_local && p.j < n_local;
+    if (by_ids) {
+      EXPECT_TRUE(local.empty());
+      EXPECT_GT(two_locals_in_rest, 100u);
+    } else {
+      EXPECT_EQ(two_locals_in_rest, 0u);
+      EXPECT_GT(local.size(), 100u);
+      EXPECT_GT(rest.size(), 100u) << "no pairs with ghosts: the test proves nothing";
+    }
+  }
+}
+
 TEST(NeighborList, KeepsEveryTouchingPairWhileMovesStayBelowHalfTheSkin) {
   Fixture f;
   f.list.build(f.s, f.grid, f.index, f.walls, 0.0, false);
