@@ -18,6 +18,7 @@ find_package(MPI REQUIRED COMPONENTS C CXX)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
+include(cmake/GrainflowArch.cmake)
 
 add_subdirectory(engine)
 add_subdirectory(insitu)
