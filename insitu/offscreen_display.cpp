@@ -16,6 +16,7 @@
 #include <thread>
 #include <vector>
 
+#include "engine/communicator.hpp"
 #include "engine/errors.hpp"
 #include "insitu/program_path.hpp"
 
@@ -186,13 +187,6 @@ bool hold_lifeline(const std::string& fifo) {
   return false;
 }
 
-void broadcast(std::string& text, MPI_Comm comm) {
-  int length = static_cast<int>(text.size());
-  MPI_Bcast(&length, 1, MPI_INT, 0, comm);
-  text.resize(static_cast<std::size_t>(length));
-  MPI_Bcast(text.data(), length, MPI_CHAR, 0, comm);
-}
-
 bool has_display() {
   const char* d = std::getenv("DISPLAY");
   return d != nullptr && d[0] != '\0';
@@ -240,9 +234,9 @@ OffscreenDisplay::OffscreenDisplay(const std::string& backend, std::array<int, 2
     }
     if (!failure.empty()) display = -2;
   }
-  MPI_Bcast(&display, 1, MPI_INT, 0, node);
-  broadcast(failure, node);
-  broadcast(lifeline, node);
+  display = comm::broadcast(display, 0, node);
+  failure = comm::broadcast(failure, 0, node);
+  lifeline = comm::broadcast(lifeline, 0, node);
   // Every rank of the node holds the server's lifeline before any may go on (and exit).
   int held = display >= 0 ? (hold_lifeline(lifeline) ? 1 : 0) : 1;
   MPI_Allreduce(MPI_IN_PLACE, &held, 1, MPI_INT, MPI_MIN, node);
@@ -252,11 +246,11 @@ OffscreenDisplay::OffscreenDisplay(const std::string& backend, std::array<int, 2
     failure = "cannot open the Xvfb keeper's FIFO " + lifeline;
   }
 
-  const int mine = display == -2 ? 1 : 0;
-  int any = 0;
-  MPI_Allreduce(&mine, &any, 1, MPI_INT, MPI_MAX, comm);
-  if (mine) throw InputError(context + ": in-situ rendering: " + failure);
-  if (any) throw PeerFailure("in-situ rendering: another node could not start Xvfb");
+  // The first node that failed speaks for all; every rank stops with its message.
+  comm::throw_together(
+      display == -2 ? comm::Failure{kExitBadInput, context + ": in-situ rendering: " + failure}
+                    : comm::Failure{},
+      comm);
 
   if (display >= 0) {
     std::string name = ":";  // (not ":" + ..., which GCC 12 warns about wrongly: -Wrestrict)
@@ -264,8 +258,7 @@ OffscreenDisplay::OffscreenDisplay(const std::string& backend, std::array<int, 2
     setenv("DISPLAY", name.c_str(), 1);
   }
   // Rank 0's node speaks for the run (nodes decide alike unless their environments differ).
-  int root_display = display;
-  MPI_Bcast(&root_display, 1, MPI_INT, 0, comm);
+  const int root_display = comm::broadcast(display, 0, comm);
   const char* current = std::getenv("DISPLAY");
   description_ = root_display >= 0
                      ? "X on a private Xvfb at DISPLAY=" + std::string(current ? current : "") +

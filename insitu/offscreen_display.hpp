@@ -18,8 +18,8 @@ class OffscreenDisplay {
  public:
   /// Collective over comm. `backend` is GRAINFLOW_RENDER_BACKEND ("X", "OSMesa" or "EGL"); the
   /// screen is at least `image_size` pixels; Xvfb's output goes to log_dir/xvfb.log. Throws
-  /// InputError (prefixed with `context`) on the ranks of a node where Xvfb is needed but missing
-  /// or does not start, and PeerFailure on the others.
+  /// InputError (prefixed with `context`) on every rank, with the first failing node's reason,
+  /// when Xvfb is needed but missing or does not start on some node.
   OffscreenDisplay(const std::string& backend, std::array<int, 2> image_size,
                    const std::filesystem::path& log_dir, const std::string& context, MPI_Comm comm);
 
