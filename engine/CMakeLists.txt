@@ -7,7 +7,9 @@ add_library(grainflow_engine
   cell_grid.cpp
   checkpoint.cpp
   checkpoint_compatibility.cpp
+  checkpoint_series.cpp
   checkpoint_writer.cpp
+  communicator.cpp
   contact_forces.cpp
   contact_history.cpp
   contact_model.cpp
@@ -30,6 +32,7 @@ add_library(grainflow_engine
   run.cpp
   simulation.cpp
   stl_reader.cpp
+  stop_request.cpp
   wall_index.cpp
   walls.cpp
 )

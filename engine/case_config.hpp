@@ -84,6 +84,9 @@ struct OutputConfig {
   double progress_interval_s = 0;               ///< simulated seconds between progress lines
   double diagnostics_interval_s = 0;            ///< simulated seconds between diagnostics.csv rows
   std::optional<double> checkpoint_interval_s;  ///< simulated s between checkpoint.h5 writes
+  /// Keep the newest K checkpoints, numbered by step (checkpoint-STEP.h5); absent: one file,
+  /// checkpoint.h5, rewritten.
+  std::optional<int> checkpoint_keep;
 };
 
 /// Static planes, or planes moved when the measured load is out of balance.

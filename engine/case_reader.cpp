@@ -584,14 +584,16 @@ CaseConfig read_case_file(const std::filesystem::path& path) {
                               "region_min", "region_max", "lattice_spacing", "jitter",
                               "initial_velocity", "initial_angular_velocity", "seed", "layers"}),
       c);
-  const TableReader output =
-      top.table("output", {"progress_interval", "diagnostics_interval", "checkpoint_interval"});
+  const TableReader output = top.table("output", {"progress_interval", "diagnostics_interval",
+                                                  "checkpoint_interval", "checkpoint_keep"});
   c.output.progress_interval_s = output.get("progress_interval", Number{kPositive, "s"});
   c.output.diagnostics_interval_s =
       output.get_optional("diagnostics_interval", Number{kPositive, "s"})
           .value_or(c.output.progress_interval_s);
   c.output.checkpoint_interval_s =
       output.get_optional("checkpoint_interval", Number{kPositive, "s"});
+  if (const auto keep = output.get_optional("checkpoint_keep", Integer{1, 1000000}))
+    c.output.checkpoint_keep = static_cast<int>(*keep);
   if (const auto decomposition =
           top.optional_table("decomposition", {"mode", "axis", "grid", "threshold_percent",
                                                "check_interval_steps", "cost", "reproducible"}))

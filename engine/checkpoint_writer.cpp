@@ -5,6 +5,8 @@
 #include <utility>
 
 #include "engine/checkpoint.hpp"
+#include "engine/checkpoint_series.hpp"
+#include "engine/communicator.hpp"
 
 namespace grainflow {
 
@@ -20,21 +22,34 @@ void save_checkpoint(const std::filesystem::path& file, const SimulationView& vi
   write_checkpoint(file, std::move(meta), view.particles, view.comm);
 }
 
-CheckpointWriter::CheckpointWriter(std::filesystem::path file, double interval_s,
-                                   double time_step_s)
-    : file_(std::move(file)),
-      interval_steps_(std::max<std::int64_t>(1, std::llround(interval_s / time_step_s))) {}
+CheckpointWriter::CheckpointWriter(std::filesystem::path dir, std::optional<double> interval_s,
+                                   double time_step_s, std::optional<int> keep)
+    : dir_(std::move(dir)), keep_(keep) {
+  if (interval_s)
+    interval_steps_ = std::max<std::int64_t>(1, std::llround(*interval_s / time_step_s));
+}
 
 void CheckpointWriter::on_step(const SimulationView& v) {
-  if (v.step % interval_steps_ != 0) return;
-  save_checkpoint(file_, v, settled_time_s_);
-  written_step_ = v.step;
+  if (interval_steps_ && v.step % *interval_steps_ == 0) save(v);
 }
 
 void CheckpointWriter::on_finish(const SimulationView& v) {
-  if (written_step_ == v.step) return;
-  save_checkpoint(file_, v, settled_time_s_);
+  if (interval_steps_) save(v);
+}
+
+std::filesystem::path CheckpointWriter::save(const SimulationView& v) {
+  if (written_step_ == v.step) return written_;
+  const std::filesystem::path file = checkpoint_file(dir_, v.step, keep_.has_value());
+  save_checkpoint(file, v, settled_time_s_);
   written_step_ = v.step;
+  written_ = file;
+  if (keep_) {
+    // Only once the new one is complete do the old ones go.
+    comm::collectively(v.comm, [&] {
+      if (is_root(v.comm)) prune_checkpoints(dir_, *keep_);
+    });
+  }
+  return file;
 }
 
 }  // namespace grainflow

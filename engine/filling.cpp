@@ -5,6 +5,7 @@
 #include <cmath>
 #include <sstream>
 
+#include "engine/communicator.hpp"
 #include "engine/errors.hpp"
 
 namespace grainflow {
@@ -22,11 +23,10 @@ FillingOutcome fill_until_settled(Simulation& sim, const FillingConfig& filling)
     const std::int64_t next =
         std::min((sim.step_count() / check_steps + 1) * check_steps, max_steps);
     sim.advance_until(static_cast<double>(next) * dt);
+    if (sim.stop_request() != 0) return {sim.time_s(), 0, comm::seconds_since(start), true};
     const double ke = sim.kinetic_energy_j();
     if (ke < filling.settled_kinetic_energy_j && ke < previous) {
-      const double wall =
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-      return {sim.time_s(), ke, wall};
+      return {sim.time_s(), ke, comm::seconds_since(start), false};
     }
     previous = ke;
     if (sim.step_count() >= max_steps) {

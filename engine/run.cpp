@@ -1,13 +1,17 @@
 #include "engine/run.hpp"
 
+#include <cerrno>
 #include <chrono>
-#include <fstream>
+#include <cstdio>
+#include <cstring>
 #include <iomanip>
 #include <memory>
 #include <optional>
+#include <sstream>
 #include <vector>
 
 #include "engine/checkpoint.hpp"
+#include "engine/checkpoint_series.hpp"
 #include "engine/checkpoint_writer.hpp"
 #include "engine/communicator.hpp"
 #include "engine/diagnostics.hpp"
@@ -18,6 +22,7 @@
 #include "engine/particle_generator.hpp"
 #include "engine/progress_log.hpp"
 #include "engine/simulation.hpp"
+#include "engine/stop_request.hpp"
 #include "engine/walls.hpp"
 
 namespace grainflow {
@@ -61,35 +66,74 @@ std::unique_ptr<Simulation> make_simulation(const CaseConfig& config, MPI_Comm c
 struct Start {
   std::unique_ptr<Simulation> simulation;
   std::optional<double> settled_time_s;
+  std::filesystem::path restarted_from;
 };
 
-// The simulation a checkpoint saved, checked against the case it is to continue under.
-Start restart_simulation(const CaseConfig& config, const std::filesystem::path& file,
-                         MPI_Comm comm) {
+// A checkpoint as read, before it is checked against the case.
+struct Saved {
+  std::filesystem::path file;
+  CheckpointMeta meta;
   ParticleStore locals;
-  const CheckpointMeta meta = read_checkpoint(file, locals, comm);
+};
+
+Saved read_saved(const std::filesystem::path& file, MPI_Comm comm) {
+  Saved saved{file, {}, {}};
+  saved.meta = read_checkpoint(file, saved.locals, comm);
+  return saved;
+}
+
+// The simulation a checkpoint saved, checked against the case it is to continue under.
+Start restart_simulation(const CaseConfig& config, Saved saved, MPI_Comm comm) {
+  const std::filesystem::path& file = saved.file;
+  const CheckpointMeta& meta = saved.meta;
   require_compatible(file, meta, config);
   if (meta.settled_time_s && !config.filling)
     throw InputError(file.string() + ": the checkpoint is of a filled bed (settled at t = " +
                      std::to_string(*meta.settled_time_s) + " s), but " + config.source_path +
                      " has no [filling] table to say when its gate opens");
-  return {std::make_unique<Simulation>(config, std::move(locals), meta.step, comm),
-          meta.settled_time_s};
+  return {std::make_unique<Simulation>(config, std::move(saved.locals), meta.step, comm),
+          meta.settled_time_s, file};
 }
 
-bool is_root(MPI_Comm comm) {
-  return rank_of(comm) == 0;
+// --restart DIR: the newest checkpoint in DIR that reads, saying which were skipped and why
+// (read_checkpoint refuses a damaged one alike on every rank).
+Saved read_newest(const std::filesystem::path& dir, MPI_Comm comm, std::ostream& log) {
+  std::string names;  // rank 0's list, one a line, so that every rank tries the same files
+  if (is_root(comm))
+    for (const std::filesystem::path& f : restart_candidates(dir)) names += f.string() + "\n";
+  names = comm::broadcast(names, 0, comm);
+  std::string skipped;
+  for (std::size_t at = 0, next = 0; at < names.size(); at = next + 1) {
+    next = names.find('\n', at);
+    const std::filesystem::path file = names.substr(at, next - at);
+    try {
+      Saved saved = read_saved(file, comm);
+      if (is_root(comm)) {
+        if (!skipped.empty()) log << "restart: skipped " << skipped << std::endl;
+        log << "restart: " << dir.string() << ": continuing from the newest readable checkpoint, "
+            << file.string() << " (step " << saved.meta.step << ")" << std::endl;
+      }
+      return saved;
+    } catch (const InputError& e) {
+      skipped += (skipped.empty() ? "" : "; ") + std::string(e.what());
+    }
+  }
+  throw InputError(
+      "--restart " + dir.string() + ": no readable checkpoint in the directory" +
+      (skipped.empty() ? " (no checkpoint*.h5 or filled.h5 there)" : " (skipped " + skipped + ")"));
 }
 
-double sum_over_ranks(double value, MPI_Comm comm) {
-  double total = 0;
-  MPI_Allreduce(&value, &total, 1, MPI_DOUBLE, MPI_SUM, comm);
-  return total;
+Start begin_run(const CaseConfig& config, const std::optional<std::filesystem::path>& restart,
+                MPI_Comm comm, std::ostream& log) {
+  if (!restart) return Start{make_simulation(config, comm), std::nullopt, {}};
+  const bool dir =
+      comm::broadcast(is_root(comm) && std::filesystem::is_directory(*restart), 0, comm) != 0;
+  return restart_simulation(
+      config, dir ? read_newest(*restart, comm, log) : read_saved(*restart, comm), comm);
 }
 
-double seconds_since(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-}
+using comm::seconds_since;
+using comm::sum;
 }  // namespace
 
 int default_check_ranks(const CaseConfig& config, MPI_Comm comm) {
@@ -114,75 +158,85 @@ void check_case(const CaseConfig& config, int ranks) {
   rank_grid(config, ranks, sim->cell_size_m());
 }
 
-RunSummary run_case(const CaseConfig& config, MPI_Comm comm,
-                    const std::filesystem::path& output_dir, std::span<Observer* const> observers,
-                    std::ostream& log, const std::optional<std::filesystem::path>& restart) {
-  const double resident_before = sum_over_ranks(static_cast<double>(resident_bytes()), comm);
-  Start begin = restart ? restart_simulation(config, *restart, comm)
-                        : Start{make_simulation(config, comm), std::nullopt};
-  Simulation& sim = *begin.simulation;
-  ProgressLog progress(log, config.output.progress_interval_s);
-  DiagnosticsCsv diagnostics(output_dir / "diagnostics.csv", config.output.diagnostics_interval_s);
-  sim.add_observer(progress);
-  sim.add_observer(diagnostics);
-  std::optional<DischargeMonitor> discharge;
-  if (config.discharge) {
-    discharge.emplace(output_dir / "discharge.csv", config.discharge->plane_z_m,
-                      config.discharge->interval_s);
-    sim.add_observer(*discharge);
-  }
-  std::optional<CheckpointWriter> checkpoints;
-  if (config.output.checkpoint_interval_s) {
-    checkpoints.emplace(output_dir / "checkpoint.h5", *config.output.checkpoint_interval_s,
-                        config.time_step_s);
-    if (begin.settled_time_s) checkpoints->set_settled_time(*begin.settled_time_s);
-    sim.add_observer(*checkpoints);
-  }
-  for (Observer* o : observers) sim.add_observer(*o);
+namespace {
 
-  RunSummary s;
-  s.case_name = config.name;
-  MPI_Comm_size(comm, &s.ranks);
-  s.grid = sim.decomposition().grid();
-  s.particles_initial = sim.particle_count();
-  s.start_step = sim.step_count();
-  const std::int64_t builds_before = sim.list_builds();
-  if (restart) s.restarted_from = restart->string();
-  const auto start = std::chrono::steady_clock::now();
-  double end_time_s = config.end_time_s;
-  if (config.filling) {
-    const FillingConfig& f = *config.filling;
-    s.has_filling = true;
-    if (!begin.settled_time_s) {
-      const FillingOutcome filled = fill_until_settled(sim, f);
-      begin.settled_time_s = filled.settled_time_s;
-      s.filling_wall_time_s = filled.wall_time_s;
-      sim.assign_layers_by_height(config.particles.layers);
-      if (checkpoints) checkpoints->set_settled_time(filled.settled_time_s);
-      save_checkpoint(output_dir / "filled.h5", sim.view(), filled.settled_time_s);
-      if (is_root(comm))
-        log << "filled: settled at t = " << filled.settled_time_s << " s (kinetic energy "
-            << filled.kinetic_energy_j << " J) after " << filled.wall_time_s
-            << " s wall; layers assigned by height; saved " << (output_dir / "filled.h5").string()
-            << std::endl;
-    }
-    s.settled_time_s = *begin.settled_time_s;
-    s.gate_open_time_s = s.settled_time_s + f.open_delay_s;
-    sim.schedule_gate_removal(f.gate, s.gate_open_time_s);
-    end_time_s = s.gate_open_time_s + f.discharge_time_s;
-    if (is_root(comm))
-      log << "gate \"" << f.gate << "\" opens at t = " << s.gate_open_time_s
-          << " s; the run ends at t = " << end_time_s << " s" << std::endl;
+// The run's own observers: progress, diagnostics, discharge and checkpoints.
+struct RunObservers {
+  RunObservers(const CaseConfig& config, const std::filesystem::path& output_dir, std::ostream& log)
+      : progress(log, config.output.progress_interval_s),
+        diagnostics(output_dir / "diagnostics.csv", config.output.diagnostics_interval_s),
+        checkpoints(output_dir, config.output.checkpoint_interval_s, config.time_step_s,
+                    config.output.checkpoint_keep) {
+    if (config.discharge)
+      discharge.emplace(output_dir / "discharge.csv", config.discharge->plane_z_m,
+                        config.discharge->interval_s);
   }
-  if (restart && sim.time_s() >= end_time_s - 0.5 * config.time_step_s)
-    throw InputError(restart->string() + ": the checkpoint is at t = " +
-                     std::to_string(sim.time_s()) + " s, at or past the end of " +
-                     config.source_path + " (t = " + std::to_string(end_time_s) + " s)");
-  if (config.filling && sim.time_s() < s.gate_open_time_s) sim.advance_until(s.gate_open_time_s);
-  const auto discharge_start = std::chrono::steady_clock::now();
-  sim.run_until(end_time_s);
-  if (config.filling) s.discharge_wall_time_s = seconds_since(discharge_start);
-  s.wall_time_s = seconds_since(start);
+  void attach(Simulation& sim) {
+    sim.add_observer(progress);
+    sim.add_observer(diagnostics);
+    if (discharge) sim.add_observer(*discharge);
+    sim.add_observer(checkpoints);
+  }
+
+  ProgressLog progress;
+  DiagnosticsCsv diagnostics;
+  std::optional<DischargeMonitor> discharge;
+  CheckpointWriter checkpoints;  // with no interval, it writes only when a run is stopped
+};
+
+// The filling phase (unless the checkpoint was filled already), then when the gate opens and
+// the run ends; false when a stop request ended the filling.
+bool fill(const CaseConfig& config, Simulation& sim, Start& begin, RunObservers& o,
+          const std::filesystem::path& output_dir, RunSummary& s, double& end_time_s,
+          std::ostream& log) {
+  const FillingConfig& f = *config.filling;
+  const MPI_Comm comm = sim.view().comm;
+  s.has_filling = true;
+  if (!begin.settled_time_s) {
+    const FillingOutcome filled = fill_until_settled(sim, f);
+    if (filled.stopped) return false;
+    begin.settled_time_s = filled.settled_time_s;
+    s.filling_wall_time_s = filled.wall_time_s;
+    sim.assign_layers_by_height(config.particles.layers);
+    o.checkpoints.set_settled_time(filled.settled_time_s);
+    save_checkpoint(output_dir / "filled.h5", sim.view(), filled.settled_time_s);
+    if (is_root(comm))
+      log << "filled: settled at t = " << filled.settled_time_s << " s (kinetic energy "
+          << filled.kinetic_energy_j << " J) after " << filled.wall_time_s
+          << " s wall; layers assigned by height; saved " << (output_dir / "filled.h5").string()
+          << std::endl;
+  }
+  s.settled_time_s = *begin.settled_time_s;
+  s.gate_open_time_s = s.settled_time_s + f.open_delay_s;
+  sim.schedule_gate_removal(f.gate, s.gate_open_time_s);
+  end_time_s = s.gate_open_time_s + f.discharge_time_s;
+  if (is_root(comm))
+    log << "gate \"" << f.gate << "\" opens at t = " << s.gate_open_time_s
+        << " s; the run ends at t = " << end_time_s << " s" << std::endl;
+  return true;
+}
+
+void summarise_discharge(const CaseConfig& config, const DischargeMonitor& discharge,
+                         RunSummary& s) {
+  const DischargeConfig& d = *config.discharge;
+  s.has_discharge = true;
+  s.discharged_mass_kg = discharge.discharged_mass_kg();
+  s.discharge_rate_kg_per_s = discharge.steady_rate_kg_per_s();
+  const double mean_diameter_m =
+      0.5 * (config.particles.diameter_min_m + config.particles.diameter_max_m);
+  const double bulk_density = d.packing_fraction * config.particle_material.density_kg_m3;
+  s.circular_orifice = d.orifice_shape == OrificeShape::kCircle;
+  s.beverloo_orifice_diameter_m =
+      s.circular_orifice ? d.orifice_size_m : hydraulic_diameter_m(d.orifice_size_m);
+  s.beverloo_rate_kg_per_s =
+      s.circular_orifice ? beverloo_rate_kg_per_s(bulk_density, config.gravity.norm(),
+                                                  d.orifice_size_m, mean_diameter_m)
+                         : beverloo_square_rate_kg_per_s(bulk_density, config.gravity.norm(),
+                                                         d.orifice_size_m, mean_diameter_m);
+}
+
+void summarise_end(const Simulation& sim, double resident_before, RunSummary& s) {
+  const MPI_Comm comm = sim.view().comm;
   s.particles_final = sim.particle_count();
   s.steps = sim.step_count();
   s.simulated_time_s = sim.time_s();
@@ -191,38 +245,68 @@ RunSummary run_case(const CaseConfig& config, MPI_Comm comm,
           ? static_cast<double>(s.particles_initial * (s.steps - s.start_step)) / s.wall_time_s
           : 0;
   s.kinetic_energy_final_j = sim.kinetic_energy_j();
-  s.imbalance_final = sim.final_imbalance();
   s.rebalances = sim.rebalances();
-  s.list_builds = sim.list_builds() - builds_before;
   s.resident_before_particles_bytes = resident_before;
-  s.peak_resident_bytes = sum_over_ranks(static_cast<double>(peak_resident_bytes()), comm);
-  s.engine_bytes = sum_over_ranks(static_cast<double>(sim.memory_bytes()), comm);
+  s.peak_resident_bytes = sum(static_cast<double>(peak_resident_bytes()), comm);
+  s.engine_bytes = sum(static_cast<double>(sim.memory_bytes()), comm);
   s.bytes_per_particle = s.particles_initial > 0 ? (s.peak_resident_bytes - resident_before) /
                                                        static_cast<double>(s.particles_initial)
                                                  : 0;
-  if (discharge) {
-    const DischargeConfig& d = *config.discharge;
-    s.has_discharge = true;
-    s.discharged_mass_kg = discharge->discharged_mass_kg();
-    s.discharge_rate_kg_per_s = discharge->steady_rate_kg_per_s();
-    const double mean_diameter_m =
-        0.5 * (config.particles.diameter_min_m + config.particles.diameter_max_m);
-    const double bulk_density = d.packing_fraction * config.particle_material.density_kg_m3;
-    s.circular_orifice = d.orifice_shape == OrificeShape::kCircle;
-    s.beverloo_orifice_diameter_m =
-        s.circular_orifice ? d.orifice_size_m : hydraulic_diameter_m(d.orifice_size_m);
-    s.beverloo_rate_kg_per_s =
-        s.circular_orifice ? beverloo_rate_kg_per_s(bulk_density, config.gravity.norm(),
-                                                    d.orifice_size_m, mean_diameter_m)
-                           : beverloo_square_rate_kg_per_s(bulk_density, config.gravity.norm(),
-                                                           d.orifice_size_m, mean_diameter_m);
-  }
+}
+
+}  // namespace
+
+RunSummary run_case(const CaseConfig& config, MPI_Comm comm,
+                    const std::filesystem::path& output_dir, std::span<Observer* const> observers,
+                    std::ostream& log, const std::optional<std::filesystem::path>& restart) {
+  const double resident_before = sum(static_cast<double>(resident_bytes()), comm);
+  if (is_root(comm))
+    for (const std::filesystem::path& f : remove_stale_temporaries(output_dir))
+      log << "removed " << f.string() << ", left by a run killed while writing a checkpoint"
+          << std::endl;
+  Start begin = begin_run(config, restart, comm, log);
+  Simulation& sim = *begin.simulation;
+  RunObservers own(config, output_dir, log);
+  if (begin.settled_time_s) own.checkpoints.set_settled_time(*begin.settled_time_s);
+  own.attach(sim);
+  for (Observer* o : observers) sim.add_observer(*o);
+
+  RunSummary s;
+  s.case_name = config.name;
+  s.ranks = size_of(comm);
+  s.grid = sim.decomposition().grid();
+  s.particles_initial = sim.particle_count();
+  s.start_step = sim.step_count();
+  const std::int64_t builds_before = sim.list_builds();
+  s.restarted_from = begin.restarted_from.string();
+  const auto start = std::chrono::steady_clock::now();
+  double end_time_s = config.end_time_s;
+  const bool filled =
+      !config.filling || fill(config, sim, begin, own, output_dir, s, end_time_s, log);
+  if (filled && restart && sim.time_s() >= end_time_s - 0.5 * config.time_step_s)
+    throw InputError(restart->string() + ": the checkpoint is at t = " +
+                     std::to_string(sim.time_s()) + " s, at or past the end of " +
+                     config.source_path + " (t = " + std::to_string(end_time_s) + " s)");
+  if (filled && config.filling && sim.time_s() < s.gate_open_time_s)
+    sim.advance_until(s.gate_open_time_s);
+  const auto discharge_start = std::chrono::steady_clock::now();
+  if (filled && sim.stop_request() == 0) sim.advance_until(end_time_s);
+  // Stopped: the checkpoint first, before the observers' closing work (a final image, movies),
+  // since a second signal, or mpirun's SIGKILL a second after its SIGTERM, may follow.
+  s.stop_request = sim.stop_request();
+  if (s.stop_request != 0) s.stop_checkpoint = own.checkpoints.save(sim.view()).string();
+  sim.finish();
+  if (config.filling && filled) s.discharge_wall_time_s = seconds_since(discharge_start);
+  s.wall_time_s = seconds_since(start);
+  summarise_end(sim, resident_before, s);
+  s.imbalance_final = sim.final_imbalance();
+  s.list_builds = sim.list_builds() - builds_before;
+  if (own.discharge) summarise_discharge(config, *own.discharge, s);
   return s;
 }
 
 void write_summary_json(const RunSummary& s, const std::filesystem::path& file) {
-  std::ofstream out(file);
-  if (!out) throw RunError("cannot write " + file.string());
+  std::ostringstream out;
   out << std::setprecision(10);
   out << "{\n"
       << "  \"case\": " << json_string(s.case_name) << ",\n"
@@ -253,11 +337,29 @@ void write_summary_json(const RunSummary& s, const std::filesystem::path& file) 
         << "  \"gate_open_time_s\": " << s.gate_open_time_s << ",\n"
         << "  \"filling_wall_time_s\": " << s.filling_wall_time_s << ",\n"
         << "  \"discharge_wall_time_s\": " << s.discharge_wall_time_s;
+  out << ",\n  \"interrupted\": " << (s.stop_request != 0 ? "true" : "false");
+  if (s.stop_request != 0)
+    out << ",\n"
+        << "  \"stopped_by\": " << json_string(stop_reason(s.stop_request)) << ",\n"
+        << "  \"checkpoint\": " << json_string(s.stop_checkpoint);
   if (!s.restarted_from.empty())
     out << ",\n"
         << "  \"restarted_from\": " << json_string(s.restarted_from) << ",\n"
         << "  \"start_step\": " << s.start_step;
   out << "\n}\n";
+  // Written whole or reported: a full disk must not leave an empty summary behind a run that
+  // says it is done.
+  const std::string text = out.str();
+  std::FILE* f = std::fopen(file.c_str(), "w");
+  errno = 0;
+  bool ok = f && std::fwrite(text.data(), 1, text.size(), f) == text.size();
+  const int write_errno = errno;
+  if (f && std::fclose(f) != 0) ok = false;
+  if (!ok)
+    throw RunError("cannot write " + file.string() + ": " +
+                   std::strerror(write_errno ? write_errno
+                                 : errno     ? errno
+                                             : EIO));
 }
 
 }  // namespace grainflow

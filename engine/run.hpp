@@ -51,7 +51,11 @@ struct RunSummary {
   double filling_wall_time_s = 0;    ///< wall time of the filling in this run (0 after a restart)
   double discharge_wall_time_s = 0;  ///< wall time from the gate's opening to the end
   std::string restarted_from;        ///< the checkpoint this run continued, if any
-  std::int64_t start_step = 0;       ///< the step it started at (0 unless restarted)
+  /// Why the run stopped before its end (engine/stop_request.hpp), 0 if it did not; then
+  /// stop_checkpoint is the checkpoint it wrote, which --restart continues.
+  int stop_request = 0;
+  std::string stop_checkpoint;
+  std::int64_t start_step = 0;  ///< the step it started at (0 unless restarted)
 };
 
 /// Checks that a case can run on `ranks` ranks: builds the initial particles, the walls and the
@@ -65,8 +69,11 @@ int default_check_ranks(const CaseConfig& config, MPI_Comm comm);
 /// checkpoint that cannot be continued) and RunError for a run that fails. With
 /// config.discharge, it also writes output_dir/discharge.csv and fills the discharge fields of
 /// the summary. With config.filling it fills until settled, writes output_dir/filled.h5, and
-/// opens the gate; with output.checkpoint_interval it keeps output_dir/checkpoint.h5 current.
-/// With `restart`, the run continues from that checkpoint instead of the case's particles.
+/// opens the gate; with output.checkpoint_interval it keeps output_dir/checkpoint.h5 current
+/// (or numbered ones, output.checkpoint_keep). A stop request (a signal, the wall-time limit)
+/// ends the run early on every rank after the same step, with a checkpoint (stop_request and
+/// stop_checkpoint in the summary). With `restart` (a checkpoint, or a directory: its newest
+/// readable one), the run continues from it instead of the case's particles.
 RunSummary run_case(const CaseConfig& config, MPI_Comm comm,
                     const std::filesystem::path& output_dir, std::span<Observer* const> observers,
                     std::ostream& log, const std::optional<std::filesystem::path>& restart = {});

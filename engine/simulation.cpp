@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <array>
-#include <chrono>
 #include <cmath>
 #include <ctime>
 #include <limits>
@@ -14,6 +13,7 @@
 #include "engine/communicator.hpp"
 #include "engine/errors.hpp"
 #include "engine/material.hpp"
+#include "engine/stop_request.hpp"
 
 namespace grainflow {
 
@@ -61,9 +61,7 @@ double skin_of(const CaseConfig& c, double max_radius_m) {
 
 // Wall time, for communication: waiting for a message burns no CPU in the model of the paper,
 // but Open MPI polls, so thread CPU time would count waiting as work.
-double wall_time_s() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
+using comm::wall_time_s;
 }  // namespace
 
 std::vector<ParticleSpec> round_robin_share(const std::vector<ParticleSpec>& all, MPI_Comm comm) {
@@ -135,21 +133,7 @@ void Simulation::place_initial_planes() {
 void Simulation::collectively(const std::function<void()>& work) const {
   // A failure on one rank must stop every rank at the same step: a rank that went on alone
   // would wait forever in the next exchange.
-  std::string failure;
-  bool failed = false;
-  try {
-    work();
-  } catch (const RunError& e) {
-    failure = e.what();
-    failed = true;
-  } catch (const std::exception& e) {
-    failure = step_context() + e.what();
-    failed = true;
-  }
-  int mine = failed ? 1 : 0, any = 0;
-  MPI_Allreduce(&mine, &any, 1, MPI_INT, MPI_MAX, comm_);
-  if (failed) throw RunError(failure);
-  if (any) throw PeerFailure(step_context() + "another rank failed");
+  comm::collectively(comm_, work, step_context());
 }
 
 void Simulation::use_grid_of_my_box() {
@@ -212,13 +196,16 @@ void Simulation::notify_start() {
 
 double Simulation::agree_on_failures_and_displacement(const std::string& failure,
                                                       double max_displacement2_m2) {
-  // One reduction a step: whether any rank failed (here or in the last force evaluation) and
-  // how far any particle has moved since the list was built.
-  const std::array<double, 2> mine{failure.empty() ? 0.0 : 1.0, max_displacement2_m2};
-  std::array<double, 2> all{};
-  MPI_Allreduce(mine.data(), all.data(), 2, MPI_DOUBLE, MPI_MAX, comm_);
+  // One reduction a step: whether any rank failed (here or in the last force evaluation), how
+  // far any particle has moved since the list was built, and whether any rank was asked to
+  // stop (a signal, the wall-time limit): every rank then stops after this same step.
+  const std::array<double, 3> mine{failure.empty() ? 0.0 : 1.0, max_displacement2_m2,
+                                   static_cast<double>(local_stop_request())};
+  std::array<double, 3> all{};
+  MPI_Allreduce(mine.data(), all.data(), 3, MPI_DOUBLE, MPI_MAX, comm_);
   if (!failure.empty()) throw RunError(failure);
   if (all[0] > 0) throw PeerFailure(step_context() + "another rank failed");
+  if (stop_ == 0) stop_ = static_cast<int>(all[2]);
   return all[1];
 }
 
@@ -282,7 +269,7 @@ void Simulation::run_until(double end_time_s) {
 void Simulation::advance_until(double end_time_s) {
   if (!started_) notify_start();
   const auto steps = static_cast<std::int64_t>(std::llround(end_time_s / dt_s_));
-  while (step_ < steps) step();
+  while (step_ < steps && stop_ == 0) step();
 }
 
 void Simulation::finish() {

@@ -48,7 +48,10 @@ class Simulation {
   /// the observers the run has finished.
   void run_until(double end_time_s);
   /// Advances until end_time_s like run_until, without finishing (a phase of a longer run).
+  /// Both return early, after the same step on every rank, once any rank was asked to stop.
   void advance_until(double end_time_s);
+  /// Why every rank agreed to stop early (engine/stop_request.hpp): 0 while running on.
+  int stop_request() const { return stop_; }
   /// Tells the observers the run has finished.
   void finish();
   /// Advances one step. Collective. Throws RunError naming the step and the particle when a
@@ -137,6 +140,7 @@ class Simulation {
   double last_comm_time_s_ = 0;
   bool started_ = false;
   bool restarted_ = false;  // the state came from a checkpoint, forces and all
+  int stop_ = 0;            // the stop request every rank agreed on
 };
 
 /// Every size-th particle of `all`, starting at this rank's index: a share for the Simulation

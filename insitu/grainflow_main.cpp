@@ -17,6 +17,7 @@
 #include "engine/errors.hpp"
 #include "engine/material.hpp"
 #include "engine/run.hpp"
+#include "engine/stop_request.hpp"
 #ifdef GRAINFLOW_HAVE_INSITU
 #include "insitu/catalyst_adaptor.hpp"
 #endif
@@ -26,39 +27,23 @@ namespace {
 using grainflow::rank_of;
 
 // Runs `body` and maps its failure to the exit code every rank returns. A failure on one rank
-// reaches the others through an all-reduce, so no rank waits forever; the lowest failing rank
-// prints its message, so that an error every rank meets (a bad case file) is printed once.
+// reaches the others through the comm layer's first-failure agreement, so no rank waits
+// forever; the first failure is printed once (by rank 0), so that an error every rank meets (a
+// bad case file) is printed once too.
 template <class F>
 int guarded(MPI_Comm comm, F&& body) {
+  namespace comm_layer = grainflow::comm;
   // Its own communicator, so that the reductions below can never pair with a collective that
   // another rank is still inside.
   MPI_Comm guard = MPI_COMM_NULL;
   MPI_Comm_dup(comm, &guard);
-  int code = grainflow::kExitSuccess;
-  std::string message;
-  bool peer = false;  // failed only because another rank did, which reports why
-  try {
-    body();
-  } catch (const grainflow::PeerFailure&) {
-    code = grainflow::kExitRunFailure;
-    peer = true;
-  } catch (const grainflow::InputError& e) {
-    message = std::string("grainflow: error: ") + e.what();
-    code = grainflow::kExitBadInput;
-  } catch (const std::exception& e) {
-    message = std::string("grainflow: run failed: ") + e.what();
-    code = grainflow::kExitRunFailure;
-  }
-  int size = 1;
-  MPI_Comm_size(guard, &size);
-  int worst = code;
-  const int mine = code != grainflow::kExitSuccess && !peer ? rank_of(guard) : size;
-  int first_failing = size;
-  MPI_Allreduce(&code, &worst, 1, MPI_INT, MPI_MAX, guard);
-  MPI_Allreduce(&mine, &first_failing, 1, MPI_INT, MPI_MIN, guard);
-  if (first_failing == rank_of(guard)) std::cerr << message << std::endl;
+  const comm_layer::Failure first = comm_layer::first_failure(comm_layer::attempt(body), guard);
+  if (first.failed() && rank_of(guard) == 0)
+    std::cerr << (first.exit_code == grainflow::kExitBadInput ? "grainflow: error: "
+                                                              : "grainflow: run failed: ")
+              << first.message << std::endl;
   MPI_Comm_free(&guard);
-  return worst;
+  return first.exit_code;
 }
 
 int check(const std::string& case_path, int ranks, MPI_Comm comm) {
@@ -72,9 +57,22 @@ int check(const std::string& case_path, int ranks, MPI_Comm comm) {
   });
 }
 
+// The one line a stopped run ends with: why, the checkpoint, and the command that continues it.
+void print_stop(const grainflow::RunSummary& s, const std::string& program,
+                const std::string& case_path, const std::filesystem::path& output_dir) {
+  std::cout << "grainflow: stopped by " << grainflow::stop_reason(s.stop_request) << " at step "
+            << s.steps << " (t = " << s.simulated_time_s << " s); checkpoint " << s.stop_checkpoint
+            << "; continue with: "
+            << (s.ranks > 1 ? "mpirun -np " + std::to_string(s.ranks) + " " : std::string())
+            << program << " run " << case_path << " --output " << output_dir.string()
+            << " --restart " << s.stop_checkpoint << std::endl;
+}
+
 int run(const std::string& case_path, const std::filesystem::path& output_dir,
-        const std::optional<std::filesystem::path>& restart, MPI_Comm comm) {
-  return guarded(comm, [&] {
+        const std::optional<std::filesystem::path>& restart, const std::string& program,
+        MPI_Comm comm) {
+  int stopped_code = grainflow::kExitSuccess;
+  const int code = guarded(comm, [&] {
     const grainflow::CaseConfig config = grainflow::read_case_file(case_path);
     // Rank 0 creates the directory; every rank learns whether it could, so all stop together.
     std::string failure;
@@ -83,9 +81,7 @@ int run(const std::string& case_path, const std::filesystem::path& output_dir,
       std::filesystem::create_directories(output_dir, ec);
       if (ec) failure = ec.message();
     }
-    int failed = failure.empty() ? 0 : 1;
-    MPI_Bcast(&failed, 1, MPI_INT, 0, comm);
-    if (failed)
+    if (grainflow::comm::broadcast(failure.empty() ? 0 : 1, 0, comm))
       throw grainflow::InputError("--output " + output_dir.string() +
                                   ": cannot create the directory" +
                                   (failure.empty() ? "" : ": " + failure));
@@ -113,8 +109,14 @@ int run(const std::string& case_path, const std::filesystem::path& output_dir,
 #endif
     const grainflow::RunSummary summary =
         grainflow::run_case(config, comm, output_dir, observers, std::cout, restart);
-    if (rank_of(comm) == 0) {
-      grainflow::write_summary_json(summary, output_dir / "summary.json");
+    if (summary.stop_request != 0) stopped_code = grainflow::stop_exit_code(summary.stop_request);
+    // Rank 0 writes the summary; every rank learns whether it could.
+    grainflow::comm::collectively(comm, [&] {
+      if (rank_of(comm) == 0) grainflow::write_summary_json(summary, output_dir / "summary.json");
+    });
+    if (rank_of(comm) == 0 && summary.stop_request != 0)
+      print_stop(summary, program, case_path, output_dir);
+    else if (rank_of(comm) == 0) {
       std::cout << "done: " << summary.steps << " steps, " << summary.simulated_time_s
                 << " s simulated in " << summary.wall_time_s << " s wall on " << summary.ranks
                 << (summary.ranks == 1 ? " rank" : " ranks") << ", imbalance "
@@ -145,6 +147,7 @@ int run(const std::string& case_path, const std::filesystem::path& output_dir,
                   << summary.discharge_wall_time_s << " s wall" << std::endl;
     }
   });
+  return code != grainflow::kExitSuccess ? code : stopped_code;
 }
 
 }  // namespace
@@ -163,7 +166,12 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   std::string restart_path;
   run_cmd->add_option("--restart", restart_path,
-                      "continue from this checkpoint (e.g. DIR/filled.h5 of an earlier run)");
+                      "continue from this checkpoint (e.g. DIR/filled.h5 of an earlier run), or "
+                      "from the newest readable checkpoint in this directory");
+  std::string max_wall_time;
+  run_cmd->add_option("--max-wall-time", max_wall_time,
+                      "stop with a checkpoint once this much wall time has passed (90, 90s, 30m, "
+                      "2h, H:MM:SS), exit 0; set it a little below the batch limit");
   CLI::App* check_cmd = app.add_subcommand("check", "validate a case without running it");
   check_cmd->add_option("CASE", case_path, "case file (TOML)")->required();
   int check_ranks = 0;
@@ -186,7 +194,14 @@ int main(int argc, char** argv) {
   if (*run_cmd) {
     std::optional<std::filesystem::path> restart;
     if (!restart_path.empty()) restart = restart_path;
-    code = run(case_path, output_dir, restart, MPI_COMM_WORLD);
+    // A signal from now on ends the run with a checkpoint; a second one ends it at once.
+    grainflow::install_stop_handlers();
+    code = guarded(MPI_COMM_WORLD, [&] {
+      if (!max_wall_time.empty())
+        grainflow::set_wall_time_limit(grainflow::parse_duration_s(max_wall_time));
+    });
+    if (code == grainflow::kExitSuccess)
+      code = run(case_path, output_dir, restart, argv[0], MPI_COMM_WORLD);
   }
   if (*check_cmd) code = check(case_path, check_ranks, MPI_COMM_WORLD);
   MPI_Finalize();

@@ -120,3 +120,24 @@ add_test(NAME demo_case_fills_and_discharges
           -P ${run_driver})
 set_tests_properties(demo_case_fills_and_discharges PROPERTIES
   LABELS validation TIMEOUT 1800 PROCESSORS 2 ENVIRONMENT "${GRAINFLOW_TEST_ENV}")
+
+# Signals: a 2-rank run signalled mid-run (SIGTERM to one rank, SIGUSR1 to mpirun) or stopped by
+# --max-wall-time writes a checkpoint and summary.json, exits 143 or 0, and its restart ends
+# bit-identical to the uninterrupted run (reproducible mode).
+add_executable(checkpoint_digest checkpoint_digest.cpp)
+target_link_libraries(checkpoint_digest PRIVATE grainflow_engine)
+foreach(sig TERM USR1 WALL)
+  add_test(NAME mpi_signal_${sig}_checkpoints_and_restarts_bit_identically
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/signal_restart.sh $<TARGET_FILE:grainflow>
+            $<TARGET_FILE:checkpoint_digest> ${MPIEXEC_EXECUTABLE} ${run_cases}/signal_bed.toml
+            ${CMAKE_CURRENT_BINARY_DIR}/signal_${sig} ${sig})
+  set_tests_properties(mpi_signal_${sig}_checkpoints_and_restarts_bit_identically PROPERTIES
+    LABELS mpi TIMEOUT 300 PROCESSORS 2 ENVIRONMENT "${GRAINFLOW_TEST_ENV}")
+endforeach()
+
+# output.checkpoint_keep, stale temporaries, --restart DIR.
+add_test(NAME cli_checkpoint_keep_and_restart_from_directory
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/checkpoint_keep.sh $<TARGET_FILE:grainflow>
+          ${run_cases}/disk_bed.toml ${CMAKE_CURRENT_BINARY_DIR}/checkpoint_keep)
+set_tests_properties(cli_checkpoint_keep_and_restart_from_directory PROPERTIES
+  LABELS unit TIMEOUT 300 ENVIRONMENT "${GRAINFLOW_TEST_ENV}")

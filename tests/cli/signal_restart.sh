@@ -1,0 +1,63 @@
+#!/usr/bin/env bash
+# A run signalled mid-run stops with a checkpoint, summary.json marked interrupted and the
+# exit code of its signal; restarted from the checkpoint it ends bit-identical (reproducible
+# mode) to the uninterrupted run. Usage: signal_restart.sh GRAINFLOW MPIEXEC CASE OUT SIGNAL
+#   SIGNAL: TERM (to one rank: exit 143 on every rank), USR1 (to mpirun, which forwards it to
+#   every rank: exit 0), or WALL (--max-wall-time, no signal: exit 0).
+set -u
+grainflow=$1 digest=$2 mpiexec=$3 case_file=$4 out=$5 sig=$6
+fail() { echo "FAIL: $*" >&2; exit 1; }
+rm -rf "$out" && mkdir -p "$out"
+mpi() { "$mpiexec" --oversubscribe -np 2 "$@"; }
+
+# The uninterrupted run, its final checkpoint the reference.
+mpi "$grainflow" run "$case_file" -o "$out/whole" > "$out/whole.log" 2>&1 || fail "uninterrupted run: $(cat "$out/whole.log")"
+mpi "$grainflow" run "$case_file" -o "$out/whole" --restart "$out/whole/checkpoint.h5" \
+  > /dev/null 2>&1 && fail "a restart at the end must be refused"
+
+# The interrupted run.
+extra=()
+[[ $sig == WALL ]] && extra=(--max-wall-time 2s)
+mpi "$grainflow" run "$case_file" -o "$out/part" "${extra[@]}" > "$out/part.log" 2>&1 &
+launcher=$!
+if [[ $sig != WALL ]]; then
+  # Signal once the run is under way: diagnostics.csv has rows beyond its first samples.
+  for _ in $(seq 600); do
+    rows=0
+    [[ -f $out/part/diagnostics.csv ]] && rows=$(wc -l < "$out/part/diagnostics.csv")
+    (( rows > 5 )) && break
+    sleep 0.05
+  done
+  (( rows > 5 )) || fail "the run did not start: $(cat "$out/part.log")"
+  mpirun_pid=$(pgrep -P "$launcher" -o) || mpirun_pid=$launcher
+  if [[ $sig == TERM ]]; then
+    rank=$(pgrep -P "$mpirun_pid" -n grainflow) || fail "no rank process under mpirun $mpirun_pid"
+    kill -TERM "$rank"
+  else
+    kill -USR1 "$mpirun_pid"
+  fi
+fi
+wait "$launcher"
+code=$?
+expected=0
+[[ $sig == TERM ]] && expected=143
+cat "$out/part.log"
+(( code == expected )) || fail "exit code $code after $sig, expected $expected"
+grep -q '"interrupted": true' "$out/part/summary.json" || fail "summary.json not marked interrupted"
+checkpoint=$(sed -n 's/.*"checkpoint": "\(.*\)".*/\1/p' "$out/part/summary.json")
+[[ -f $checkpoint ]] || fail "summary.json names no checkpoint that exists: '$checkpoint'"
+n=$(grep -c "grainflow: stopped by" "$out/part.log")
+(( n == 1 )) || fail "the stop line printed $n times"
+grep -q -- "--restart $checkpoint" "$out/part.log" || fail "no --restart command in the stop line"
+steps=$(sed -n 's/.*"steps": \([0-9]*\).*/\1/p' "$out/part/summary.json")
+total=$(sed -n 's/.*"steps": \([0-9]*\).*/\1/p' "$out/whole/summary.json")
+(( steps > 0 && steps < total )) || fail "stopped at step $steps, expected within (0, $total)"
+
+# The restart, from the directory (its newest readable checkpoint).
+mpi "$grainflow" run "$case_file" -o "$out/rest" --restart "$out/part" > "$out/rest.log" 2>&1 \
+  || fail "restart: $(cat "$out/rest.log")"
+# The final checkpoints: the same step, every particle's state the same bit for bit.
+whole=$("$digest" "$out/whole/checkpoint.h5") || fail "digest: $whole"
+rest=$("$digest" "$out/rest/checkpoint.h5") || fail "digest: $rest"
+[[ $whole == "$rest" ]] || fail "the restarted run ends at '$rest', the uninterrupted one at '$whole'"
+echo "stopped at step $steps of $total by $sig; restart bit-identical"
