@@ -25,6 +25,7 @@ add_library(grainflow_engine
   material.cpp
   memory_usage.cpp
   neighbor_list.cpp
+  output_file.cpp
   particle_generator.cpp
   particle_store.cpp
   progress_log.cpp

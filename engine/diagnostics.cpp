@@ -28,20 +28,14 @@ double imbalance_of(std::span<const double> per_rank_times) {
 }
 
 DiagnosticsCsv::DiagnosticsCsv(std::filesystem::path file, double interval_s)
-    : file_(std::move(file)), interval_s_(interval_s) {}
+    : out_(std::move(file)), interval_s_(interval_s) {}
 
 void DiagnosticsCsv::on_start(const SimulationView& v) {
   int rank = 0, ranks = 1;
   MPI_Comm_rank(v.comm, &rank);
   MPI_Comm_size(v.comm, &ranks);
-  int opened = 1;
-  if (rank == 0) {
-    out_.open(file_, std::ios::out | std::ios::trunc);
-    opened = out_.is_open() ? 1 : 0;
-  }
   // Every rank throws together, so that none waits in a later gather for a rank that stopped.
-  MPI_Bcast(&opened, 1, MPI_INT, 0, v.comm);
-  if (!opened) throw RunError("cannot write " + file_.string());
+  out_.open(v.comm);
   if (rank == 0) write_header(v, ranks);
   next_s_ = v.time_s + interval_s_;
   window_compute_s_ = window_comm_s_ = 0;
@@ -72,7 +66,7 @@ void DiagnosticsCsv::write_header(const SimulationView& v, int ranks) {
     const std::string s = std::to_string(r);
     header += ",particles_" + s + ",contacts_" + s + ",compute_s_" + s + ",comm_s_" + s;
   }
-  out_ << header << '\n' << std::flush;
+  out_.write(header + '\n');
 }
 
 void DiagnosticsCsv::sample(const SimulationView& v) {
@@ -91,8 +85,13 @@ void DiagnosticsCsv::sample(const SimulationView& v) {
   last_sampled_step_ = v.step;
   window_compute_s_ = window_comm_s_ = 0;
   window_steps_ = 0;
-  if (rank != 0) return;
+  if (rank == 0) write_row(v, ranks, all_counts, all_times);
+  out_.check(v.comm);  // a failed write stops every rank, here
+}
 
+void DiagnosticsCsv::write_row(const SimulationView& v, int ranks,
+                               const std::vector<std::int64_t>& all_counts,
+                               const std::vector<double>& all_times) {
   std::int64_t particles = 0, contacts = 0;
   std::vector<double> compute(ranks);
   for (int r = 0; r < ranks; ++r) {
@@ -118,7 +117,7 @@ void DiagnosticsCsv::sample(const SimulationView& v) {
     csv::append(row, all_times[2 * r + 1]);
   }
   // Flushed row by row: a run that is killed keeps what it sampled.
-  out_ << row << '\n' << std::flush;
+  out_.write(row + '\n');
 }
 
 }  // namespace grainflow

@@ -2,10 +2,11 @@
 // The load-balance time series (diagnostics.csv) and the imbalance measure it reports.
 #include <cstdint>
 #include <filesystem>
-#include <fstream>
 #include <span>
+#include <vector>
 
 #include "engine/observer.hpp"
+#include "engine/output_file.hpp"
 
 namespace grainflow {
 
@@ -22,7 +23,7 @@ class DiagnosticsCsv : public Observer {
  public:
   DiagnosticsCsv(std::filesystem::path file, double interval_s);
   /// Creates or truncates the file and writes the header and the step-0 row. Throws RunError on
-  /// every rank when rank 0 cannot open the file.
+  /// every rank when rank 0 cannot open the file, or at the sample where a write failed.
   void on_start(const SimulationView& v) override;
   void on_step(const SimulationView& v) override;
   void on_finish(const SimulationView& v) override;
@@ -30,8 +31,10 @@ class DiagnosticsCsv : public Observer {
  private:
   void write_header(const SimulationView& v, int ranks);
   void sample(const SimulationView& v);
+  void write_row(const SimulationView& v, int ranks, const std::vector<std::int64_t>& all_counts,
+                 const std::vector<double>& all_times);
 
-  std::filesystem::path file_;
+  OutputFile out_;  // written by rank 0
   double interval_s_;
   double next_s_ = 0;
   std::int64_t last_sampled_step_ = -1;
@@ -39,7 +42,6 @@ class DiagnosticsCsv : public Observer {
   double window_compute_s_ = 0;
   double window_comm_s_ = 0;
   std::int64_t window_steps_ = 0;
-  std::ofstream out_;  // open on rank 0 only
 };
 
 }  // namespace grainflow

@@ -61,24 +61,15 @@ double equivalent_circle_diameter_m(double side_m) {
 
 DischargeMonitor::DischargeMonitor(std::filesystem::path csv_file, double orifice_z_m,
                                    double interval_s)
-    : file_(std::move(csv_file)), orifice_z_m_(orifice_z_m), interval_s_(interval_s) {}
+    : out_(std::move(csv_file)), orifice_z_m_(orifice_z_m), interval_s_(interval_s) {}
 
 void DischargeMonitor::on_start(const SimulationView& v) {
-  int rank = 0;
-  MPI_Comm_rank(v.comm, &rank);
-  if (!file_.empty()) {
-    int opened = 1;
-    if (rank == 0) {
-      out_.open(file_, std::ios::out | std::ios::trunc);
-      opened = out_.is_open() ? 1 : 0;
-    }
+  if (!out_.path().empty()) {
     // Every rank throws together, so that none waits in a later reduction for one that stopped.
-    MPI_Bcast(&opened, 1, MPI_INT, 0, v.comm);
-    if (!opened) throw RunError("cannot write " + file_.string());
-    if (rank == 0)
-      out_ << "time_s,step,particles_above,particles_below,mass_below_kg,total_particles,"
-              "upward_crossings,particles_crossed\n"
-           << std::flush;
+    out_.open(v.comm);
+    out_.write(
+        "time_s,step,particles_above,particles_below,mass_below_kg,total_particles,"
+        "upward_crossings,particles_crossed\n");
   }
   next_s_ = v.time_s + interval_s_;
   last_sampled_step_ = -1;
@@ -138,9 +129,12 @@ void DischargeMonitor::sample(const SimulationView& v) {
   total_mass_kg_ = masses[1];
   last_sampled_step_ = v.step;
 
-  int rank = 0;
-  MPI_Comm_rank(v.comm, &rank);
-  if (rank != 0 || !out_.is_open()) return;
+  if (out_.path().empty()) return;
+  write_row(s);
+  out_.check(v.comm);  // a failed write stops every rank, here
+}
+
+void DischargeMonitor::write_row(const DischargeSample& s) {
   std::string row;
   {
     std::array<char, 32> text{};
@@ -154,8 +148,8 @@ void DischargeMonitor::sample(const SimulationView& v) {
   csv::append(row, s.particles_above + s.particles_below);
   csv::append(row, s.upward_crossings);
   csv::append(row, s.particles_crossed);
-  // Flushed row by row: a run that is killed keeps what it sampled.
-  out_ << row << '\n' << std::flush;
+  // Flushed row by row: a run that is killed keeps what it sampled (rank 0 writes).
+  out_.write(row + '\n');
 }
 
 double DischargeMonitor::discharged_mass_kg() const {

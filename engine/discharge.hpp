@@ -3,11 +3,11 @@
 // plane against time (discharge.csv) with its steady rate.
 #include <cstdint>
 #include <filesystem>
-#include <fstream>
 #include <unordered_set>
 #include <vector>
 
 #include "engine/observer.hpp"
+#include "engine/output_file.hpp"
 
 namespace grainflow {
 
@@ -96,8 +96,9 @@ class DischargeMonitor : public Observer {
 
  private:
   void sample(const SimulationView& v);
+  void write_row(const DischargeSample& s);
 
-  std::filesystem::path file_;
+  OutputFile out_;  // written by rank 0; no path: no file
   double orifice_z_m_;
   double interval_s_;
   double next_s_ = 0;
@@ -107,7 +108,6 @@ class DischargeMonitor : public Observer {
   std::unordered_set<std::uint64_t> below_;    // ids below the plane at the last sample
   std::unordered_set<std::uint64_t> crossed_;  // ids below at any sample
   std::vector<DischargeSample> samples_;
-  std::ofstream out_;  // open on rank 0 only
 };
 
 }  // namespace grainflow

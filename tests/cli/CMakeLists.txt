@@ -135,6 +135,14 @@ foreach(sig TERM USR1 WALL)
     LABELS mpi TIMEOUT 300 PROCESSORS 2 ENVIRONMENT "${GRAINFLOW_TEST_ENV}")
 endforeach()
 
+# Failed writes (a full device, a full tmpfs) stop every rank with exit 1 and one message naming
+# the file; skipped (exit 77) where the test cannot mount a tmpfs.
+add_test(NAME mpi_failed_writes_stop_every_rank
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/disk_errors.sh $<TARGET_FILE:grainflow>
+          ${MPIEXEC_EXECUTABLE} ${run_cases}/disk_bed.toml ${CMAKE_CURRENT_BINARY_DIR}/disk_errors)
+set_tests_properties(mpi_failed_writes_stop_every_rank PROPERTIES
+  LABELS mpi TIMEOUT 600 PROCESSORS 2 SKIP_RETURN_CODE 77 ENVIRONMENT "${GRAINFLOW_TEST_ENV}")
+
 # output.checkpoint_keep, stale temporaries, --restart DIR.
 add_test(NAME cli_checkpoint_keep_and_restart_from_directory
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/checkpoint_keep.sh $<TARGET_FILE:grainflow>

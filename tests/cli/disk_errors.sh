@@ -1,0 +1,50 @@
+#!/usr/bin/env bash
+# Failed writes stop a 2-rank run on every rank with exit code 1 and one message naming the
+# file, and never crash or hang: diagnostics.csv and summary.json on a full device (/dev/full),
+# and a checkpoint on a full file system (a small tmpfs, skipped with a reason where the test
+# cannot mount one). Usage: disk_errors.sh GRAINFLOW MPIEXEC CASE OUT
+set -u
+grainflow=$1 mpiexec=$2 case_file=$3 out=$4
+fail() { echo "FAIL: $*" >&2; exit 1; }
+rm -rf "$out" && mkdir -p "$out"
+run() {  # run NAME OUTDIR [args]: sets code and log
+  local name=$1 dir=$2
+  shift 2
+  timeout 240 "$mpiexec" --oversubscribe -np 2 "$grainflow" run "$case_file" -o "$dir" "$@" \
+    > "$out/$name.log" 2>&1
+  code=$?
+  log=$(cat "$out/$name.log")
+}
+expect_failure() {  # expect_failure NAME FILE: exit 1, one message naming FILE
+  local name=$1 file=$2
+  (( code != 124 )) || fail "$name: the run hung"
+  (( code == 1 )) || fail "$name: exit code $code, expected 1:"$'\n'"$log"
+  local n
+  n=$(grep -c "grainflow: run failed: .*$file" "$out/$name.log")
+  (( n == 1 )) || fail "$name: the message naming $file printed $n times:"$'\n'"$log"
+  grep -q "^done:" "$out/$name.log" && fail "$name: says done after a failed write"
+  echo "$name: $(grep "grainflow: run failed" "$out/$name.log")"
+}
+
+[[ -w /dev/full ]] || { echo "SKIP: no /dev/full"; exit 77; }
+# diagnostics.csv on a full device: the first row that cannot be written stops the run.
+mkdir -p "$out/csv" && ln -s /dev/full "$out/csv/diagnostics.csv"
+run csv "$out/csv"
+expect_failure csv diagnostics.csv
+# summary.json on a full device: not an empty summary behind "done".
+mkdir -p "$out/summary" && ln -s /dev/full "$out/summary/summary.json"
+run summary "$out/summary"
+expect_failure summary summary.json
+
+# A checkpoint on a full file system.
+mnt="$out/full"
+mkdir -p "$mnt"
+if ! mount -t tmpfs -o size=256k tmpfs "$mnt" 2> "$out/mount.log"; then
+  echo "SKIP: the full-disk checkpoint case needs a small tmpfs, and mount refused: $(cat "$out/mount.log")"
+  exit 77
+fi
+trap 'umount "$mnt"' EXIT
+run checkpoint "$mnt/run" --max-wall-time 1h
+expect_failure checkpoint checkpoint.h5
+ls "$mnt/run"/*.tmp > /dev/null 2>&1 && fail "checkpoint: a temporary file was left behind"
+echo "all failed writes reported"
