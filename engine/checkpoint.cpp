@@ -1,7 +1,7 @@
 #include "engine/checkpoint.hpp"
 
 #include <fcntl.h>
-#include <hdf5.h>
+#include <sys/statvfs.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -20,6 +20,7 @@
 
 #include "engine/communicator.hpp"
 #include "engine/errors.hpp"
+#include "engine/hdf5_io.hpp"
 #include "engine/material.hpp"
 #include "engine/particle_fields.hpp"
 
@@ -28,6 +29,7 @@ namespace grainflow {
 namespace {
 
 namespace fs = std::filesystem;
+using namespace hdf5;  // NOLINT: the checkpoint format is written in its HDF5 layer
 
 // Identifies a grainflow checkpoint among HDF5 files; the version says which layout it has.
 constexpr char kFormat[] = "grainflow checkpoint";
@@ -37,259 +39,31 @@ constexpr char kContacts[] = "contacts";
 static_assert(sizeof(Vec3) == 3 * sizeof(double), "Vec3 arrays are written as N x 3 doubles");
 
 // ---------------------------------------------------------------------------------------------
-// Failures. Work that may fail runs inside attempt(); the ranks then agree() on the first
-// failure, so that every rank throws the same error or none does. MPI collectives stay outside
-// attempt(): a rank that failed half-way must not leave the others waiting in one.
+// Failures. Work that may fail runs inside attempt_together(), and the ranks agree on the first
+// failure (engine/communicator.hpp), so that every rank throws the same error or none does. A
+// rank that failed half-way must not leave the others waiting in a collective call: MPI's stay
+// outside it, and a failed collective HDF5 write is deferred until the file is closed (defer()).
 
-/// A reason, without the file name, that a checkpoint cannot be read or written.
-class Refusal : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
-
-template <class F>
-std::string attempt(F&& f) {
-  try {
-    f();
-    return {};
-  } catch (const std::exception& e) {
-    const std::string what = e.what();
-    return what.empty() ? "unknown error" : what;
-  }
-}
-
-std::string broadcast(std::string s, int root, MPI_Comm comm) {
-  auto n = static_cast<std::uint64_t>(s.size());
-  MPI_Bcast(&n, 1, MPI_UINT64_T, root, comm);
-  s.resize(n);
-  MPI_Bcast(s.data(), static_cast<int>(n), MPI_CHAR, root, comm);
-  return s;
-}
-
-// Collective: the lowest failing rank's message on every rank; empty when no rank failed.
+// Collective: the lowest failing rank's reason on every rank; empty when no rank failed.
 std::string agree(const std::string& local_error, MPI_Comm comm) {
-  const int size = size_of(comm);
-  int first = local_error.empty() ? size : rank_of(comm);
-  MPI_Allreduce(MPI_IN_PLACE, &first, 1, MPI_INT, MPI_MIN, comm);
-  if (first == size) return {};
-  return broadcast(local_error, first, comm);
+  return comm::first_failure(
+             local_error.empty() ? comm::Failure{} : comm::Failure{kExitRunFailure, local_error},
+             comm)
+      .message;
+}
+
+// Collective: runs `work` on every rank; the lowest failing rank's reason, as agree().
+template <class F>
+std::string attempt_together(F&& work, MPI_Comm comm) {
+  return comm::first_failure(comm::attempt(work), comm).message;
 }
 
 std::uint64_t sum_all(std::uint64_t v, MPI_Comm comm) {
-  MPI_Allreduce(MPI_IN_PLACE, &v, 1, MPI_UINT64_T, MPI_SUM, comm);
-  return v;
+  return comm::sum(v, comm);
 }
 
-// Exclusive prefix sum over the ranks (MPI_Exscan leaves rank 0's result undefined).
 std::uint64_t offset_of(std::uint64_t v, MPI_Comm comm) {
-  std::uint64_t offset = 0;
-  MPI_Exscan(&v, &offset, 1, MPI_UINT64_T, MPI_SUM, comm);
-  return rank_of(comm) == 0 ? 0 : offset;
-}
-
-// ---------------------------------------------------------------------------------------------
-// HDF5 plumbing.
-
-/// Turns off HDF5's printing of its error stack (a failure gives one message, ours) and
-/// restores whatever handler was installed before, for other HDF5 users in the process.
-class QuietHdf5 {
- public:
-  QuietHdf5() {
-    H5Eget_auto2(H5E_DEFAULT, &func_, &data_);
-    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
-  }
-  ~QuietHdf5() {
-    if (restore_) H5Eset_auto2(H5E_DEFAULT, func_, data_);
-  }
-  QuietHdf5(const QuietHdf5&) = delete;
-  QuietHdf5& operator=(const QuietHdf5&) = delete;
-
-  /// HDF5 1.10 leaks a file in which it met a damaged object header (HDFGroup/hdf5#3790, fixed
-  /// in 1.14.5) and then prints "HDF5: infinite loop closing library" at exit, after our clean
-  /// message, unless printing is off. The leak is bounded, so printing stays off from then on.
-  void stay_quiet() { restore_ = false; }
-
- private:
-  H5E_auto2_t func_ = nullptr;
-  void* data_ = nullptr;
-  bool restore_ = true;
-};
-
-// HDF5 failures seen by this thread; read_checkpoint's QuietHdf5 stays quiet after one.
-thread_local long hdf5_failures = 0;
-
-// The innermost description on HDF5's error stack (where the failure was detected).
-std::string hdf5_reason() {
-  ++hdf5_failures;
-  std::string reason;
-  H5Ewalk2(
-      H5E_DEFAULT, H5E_WALK_UPWARD,
-      [](unsigned n, const H5E_error2_t* err, void* out) -> herr_t {
-        if (n == 0 && err->desc) *static_cast<std::string*>(out) = err->desc;
-        return 0;
-      },
-      &reason);
-  H5Eclear2(H5E_DEFAULT);
-  return reason.empty() ? "HDF5 gave no reason" : reason;
-}
-
-/// Owns one HDF5 identifier and closes it with the matching H5?close.
-class Hid {
- public:
-  Hid() = default;
-  Hid(hid_t id, herr_t (*close)(hid_t)) : id_(id), close_(close) {}
-  Hid(Hid&& o) noexcept : id_(std::exchange(o.id_, -1)), close_(o.close_) {}
-  Hid& operator=(Hid&& o) noexcept {
-    if (this != &o) {
-      reset();
-      id_ = std::exchange(o.id_, -1);
-      close_ = o.close_;
-    }
-    return *this;
-  }
-  Hid(const Hid&) = delete;
-  Hid& operator=(const Hid&) = delete;
-  ~Hid() { reset(); }
-
-  hid_t get() const { return id_; }
-  /// Closes now; false if closing failed (for a file: its last writes did not make it).
-  bool reset() {
-    herr_t r = 0;
-    if (id_ >= 0 && close_) r = close_(id_);
-    id_ = -1;
-    return r >= 0;
-  }
-
- private:
-  hid_t id_ = -1;
-  herr_t (*close_)(hid_t) = nullptr;
-};
-
-// Prefix for failures of HDF5 calls; set per direction (reading: the file is damaged).
-using Context = const char*;
-constexpr Context kReading = "truncated or damaged: ";
-constexpr Context kWriting = "";
-
-Hid checked(hid_t id, herr_t (*close)(hid_t), Context context, const std::string& what) {
-  if (id < 0) throw Refusal(context + what + ": " + hdf5_reason());
-  return Hid(id, close);
-}
-void check(herr_t status, Context context, const std::string& what) {
-  if (status < 0) throw Refusal(context + what + ": " + hdf5_reason());
-}
-
-Hid file_access(MPI_Comm comm, Context context) {
-  Hid fapl = checked(H5Pcreate(H5P_FILE_ACCESS), H5Pclose, context, "file access properties");
-  check(H5Pset_fapl_mpio(fapl.get(), comm, MPI_INFO_NULL), context, "MPI-IO file access");
-  return fapl;
-}
-
-Hid collective_transfer(Context context) {
-  Hid dxpl = checked(H5Pcreate(H5P_DATASET_XFER), H5Pclose, context, "transfer properties");
-  check(H5Pset_dxpl_mpio(dxpl.get(), H5FD_MPIO_COLLECTIVE), context, "collective transfer");
-  return dxpl;
-}
-
-/// How one element type is stored: its type in the file, in memory, and doubles per row.
-template <class T>
-struct Stored;
-template <>
-struct Stored<std::uint64_t> {
-  static hid_t file() { return H5T_STD_U64LE; }
-  static hid_t memory() { return H5T_NATIVE_UINT64; }
-  static constexpr hsize_t kColumns = 1;
-  static constexpr const char* kName = "uint64 little-endian";
-};
-template <>
-struct Stored<double> {
-  static hid_t file() { return H5T_IEEE_F64LE; }
-  static hid_t memory() { return H5T_NATIVE_DOUBLE; }
-  static constexpr hsize_t kColumns = 1;
-  static constexpr const char* kName = "float64 little-endian";
-};
-template <>
-struct Stored<std::int32_t> {
-  static hid_t file() { return H5T_STD_I32LE; }
-  static hid_t memory() { return H5T_NATIVE_INT32; }
-  static constexpr hsize_t kColumns = 1;
-  static constexpr const char* kName = "int32 little-endian";
-};
-template <>
-struct Stored<std::uint8_t> {
-  static hid_t file() { return H5T_STD_U8LE; }
-  static hid_t memory() { return H5T_NATIVE_UINT8; }
-  static constexpr hsize_t kColumns = 1;
-  static constexpr const char* kName = "uint8";
-};
-template <>
-struct Stored<Vec3> {
-  static hid_t file() { return H5T_IEEE_F64LE; }
-  static hid_t memory() { return H5T_NATIVE_DOUBLE; }
-  static constexpr hsize_t kColumns = 3;
-  static constexpr const char* kName = "float64 little-endian";
-};
-
-/// This rank's rows [offset, offset + count) of a dataset of `total` rows.
-struct Rows {
-  hsize_t total = 0;
-  hsize_t offset = 0;
-  hsize_t count = 0;
-};
-
-// Selects this rank's rows in the file and a matching memory space. An empty share selects
-// nothing (the transfer is collective, so every rank takes part even with no data).
-std::pair<Hid, Hid> select_rows(hid_t dataset, hsize_t columns, const Rows& rows, Context context,
-                                const std::string& name) {
-  Hid file_space = checked(H5Dget_space(dataset), H5Sclose, context, name + ": dataspace");
-  const int rank = columns == 1 ? 1 : 2;
-  const std::array<hsize_t, 2> memory_dims = {std::max<hsize_t>(rows.count, 1), columns};
-  Hid memory_space = checked(H5Screate_simple(rank, memory_dims.data(), nullptr), H5Sclose, context,
-                             name + ": memory dataspace");
-  if (rows.count == 0) {
-    check(H5Sselect_none(file_space.get()), context, name + ": empty selection");
-    check(H5Sselect_none(memory_space.get()), context, name + ": empty selection");
-  } else {
-    const std::array<hsize_t, 2> start = {rows.offset, 0};
-    const std::array<hsize_t, 2> count = {rows.count, columns};
-    check(H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start.data(), nullptr, count.data(),
-                              nullptr),
-          context, name + ": selection");
-  }
-  return {std::move(file_space), std::move(memory_space)};
-}
-
-template <class T>
-void write_rows(hid_t group, const std::string& path, const char* name, const T* data,
-                const Rows& rows, hid_t dcpl, hid_t dxpl) {
-  const hsize_t columns = Stored<T>::kColumns;
-  const std::array<hsize_t, 2> dims = {rows.total, columns};
-  Hid space = checked(H5Screate_simple(columns == 1 ? 1 : 2, dims.data(), nullptr), H5Sclose,
-                      kWriting, path + ": dataspace");
-  Hid dataset = checked(
-      H5Dcreate2(group, name, Stored<T>::file(), space.get(), H5P_DEFAULT, dcpl, H5P_DEFAULT),
-      H5Dclose, kWriting, "cannot create dataset " + path);
-  // No transfer at all into a dataset of no elements (its storage has no address); every rank
-  // knows the total, so every rank skips it.
-  if (rows.total != 0) {
-    auto [file_space, memory_space] = select_rows(dataset.get(), columns, rows, kWriting, path);
-    // A valid pointer even for an empty share: HDF5 checks the buffer before the selection.
-    static const double kNothing = 0;
-    const void* buffer = rows.count ? static_cast<const void*>(data) : &kNothing;
-    check(H5Dwrite(dataset.get(), Stored<T>::memory(), memory_space.get(), file_space.get(), dxpl,
-                   buffer),
-          kWriting, "cannot write dataset " + path);
-  }
-  if (!dataset.reset()) throw Refusal("cannot close dataset " + path + ": " + hdf5_reason());
-}
-
-template <class T>
-void read_rows(hid_t dataset, const std::string& path, T* data, const Rows& rows, hid_t dxpl) {
-  if (rows.total == 0) return;  // as in write_rows
-  auto [file_space, memory_space] = select_rows(dataset, Stored<T>::kColumns, rows, kReading, path);
-  double nothing = 0;
-  void* buffer = rows.count ? static_cast<void*>(data) : &nothing;
-  check(H5Dread(dataset, Stored<T>::memory(), memory_space.get(), file_space.get(), dxpl, buffer),
-        kReading, "cannot read dataset " + path);
+  return comm::exclusive_sum(v, comm);
 }
 
 // Calls f(name, array) for every per-particle array a checkpoint holds, in file order: the
@@ -309,109 +83,6 @@ void for_each_array(Store& s, F&& f) {
     }
   });
 }
-
-// ---------------------------------------------------------------------------------------------
-// Attributes (scalars and short arrays on the root group).
-
-void write_attribute(hid_t object, const char* name, hid_t file_type, hid_t memory_type, hsize_t n,
-                     const void* value) {
-  Hid space = n == 0 ? checked(H5Screate(H5S_SCALAR), H5Sclose, kWriting, name)
-                     : checked(H5Screate_simple(1, &n, nullptr), H5Sclose, kWriting, name);
-  Hid attribute =
-      checked(H5Acreate2(object, name, file_type, space.get(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose,
-              kWriting, std::string("cannot create attribute ") + name);
-  check(H5Awrite(attribute.get(), memory_type, value), kWriting,
-        std::string("cannot write attribute ") + name);
-}
-void write_int(hid_t object, const char* name, std::int64_t v, hid_t file_type) {
-  write_attribute(object, name, file_type, H5T_NATIVE_INT64, 0, &v);
-}
-void write_uint64(hid_t object, const char* name, std::uint64_t v) {
-  write_attribute(object, name, H5T_STD_U64LE, H5T_NATIVE_UINT64, 0, &v);
-}
-void write_double(hid_t object, const char* name, double v) {
-  write_attribute(object, name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 0, &v);
-}
-void write_vec3(hid_t object, const char* name, const Vec3& v) {
-  write_attribute(object, name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 3, v.data());
-}
-void write_string(hid_t object, const char* name, const std::string& v) {
-  Hid type = checked(H5Tcopy(H5T_C_S1), H5Tclose, kWriting, name);
-  check(H5Tset_size(type.get(), v.size() + 1), kWriting, name);
-  check(H5Tset_strpad(type.get(), H5T_STR_NULLTERM), kWriting, name);
-  check(H5Tset_cset(type.get(), H5T_CSET_UTF8), kWriting, name);
-  write_attribute(object, name, type.get(), type.get(), 0, v.c_str());
-}
-
-/// Reads attributes of one object, refusing (as damage) missing ones and ones of another kind.
-class AttributeReader {
- public:
-  explicit AttributeReader(hid_t object) : object_(object) {}
-
-  bool exists(const char* name) const {
-    const htri_t e = H5Aexists(object_, name);
-    check(e, kReading, std::string("attribute ") + name);
-    return e > 0;
-  }
-
-  std::int64_t integer(const char* name) const {
-    std::int64_t v = 0;
-    read(name, H5T_INTEGER, 1, H5T_NATIVE_INT64, &v);
-    return v;
-  }
-  std::uint64_t uint64(const char* name) const {
-    std::uint64_t v = 0;
-    read(name, H5T_INTEGER, 1, H5T_NATIVE_UINT64, &v);
-    return v;
-  }
-  double number(const char* name) const {
-    double v = 0;
-    read(name, H5T_FLOAT, 1, H5T_NATIVE_DOUBLE, &v);
-    return v;
-  }
-  Vec3 vec3(const char* name) const {
-    Vec3 v = Vec3::Zero();
-    read(name, H5T_FLOAT, 3, H5T_NATIVE_DOUBLE, v.data());
-    return v;
-  }
-  std::string text(const char* name) const {
-    Hid attribute = open(name);
-    Hid type = checked(H5Aget_type(attribute.get()), H5Tclose, kReading, name);
-    if (H5Tget_class(type.get()) != H5T_STRING || H5Tis_variable_str(type.get()) != 0)
-      throw Refusal(std::string(kReading) + "attribute '" + name +
-                    "' is not a fixed-length string");
-    require_points(attribute.get(), name, 1);
-    const std::size_t size = H5Tget_size(type.get());
-    std::string v(size, '\0');
-    check(H5Aread(attribute.get(), type.get(), v.data()), kReading, name);
-    v.resize(std::min(v.find('\0'), v.size()));
-    return v;
-  }
-
- private:
-  Hid open(const char* name) const {
-    if (!exists(name)) throw Refusal(std::string(kReading) + "no attribute '" + name + "'");
-    return checked(H5Aopen(object_, name, H5P_DEFAULT), H5Aclose, kReading,
-                   std::string("attribute ") + name);
-  }
-  static void require_points(hid_t attribute, const char* name, hssize_t n) {
-    Hid space = checked(H5Aget_space(attribute), H5Sclose, kReading, name);
-    if (H5Sget_simple_extent_npoints(space.get()) != n)
-      throw Refusal(std::string(kReading) + "attribute '" + name + "' should hold " +
-                    std::to_string(n) + " value" + (n == 1 ? "" : "s"));
-  }
-  void read(const char* name, H5T_class_t kind, hssize_t n, hid_t memory_type, void* out) const {
-    Hid attribute = open(name);
-    Hid type = checked(H5Aget_type(attribute.get()), H5Tclose, kReading, name);
-    if (H5Tget_class(type.get()) != kind)
-      throw Refusal(std::string(kReading) + "attribute '" + name + "' should be " +
-                    (kind == H5T_INTEGER ? "an integer" : "a floating-point number"));
-    require_points(attribute.get(), name, n);
-    check(H5Aread(attribute.get(), memory_type, out), kReading, name);
-  }
-
-  hid_t object_;
-};
 
 // ---------------------------------------------------------------------------------------------
 // The checksum: every particle's fields and contact history are hashed word by word, and the
@@ -623,47 +294,6 @@ std::string probe(const fs::path& path) {
   return {};
 }
 
-std::string dims_text(const std::vector<hsize_t>& dims) {
-  std::string s = "[";
-  for (std::size_t k = 0; k < dims.size(); ++k) s += (k ? ", " : "") + std::to_string(dims[k]);
-  return s + "]";
-}
-
-// Opens a dataset and refuses it unless it has exactly the type and shape this version writes.
-template <class T>
-Hid open_dataset(hid_t file, const std::string& path, hsize_t rows) {
-  const htri_t exists = H5Lexists(file, path.c_str(), H5P_DEFAULT);
-  if (exists <= 0) throw Refusal(std::string(kReading) + "no dataset " + path);
-  Hid dataset = checked(H5Dopen2(file, path.c_str(), H5P_DEFAULT), H5Dclose, kReading,
-                        "cannot open dataset " + path);
-  Hid type = checked(H5Dget_type(dataset.get()), H5Tclose, kReading, path + ": type");
-  if (H5Tequal(type.get(), Stored<T>::file()) <= 0)
-    throw Refusal(std::string(kReading) + path + " is not " + Stored<T>::kName);
-  Hid space = checked(H5Dget_space(dataset.get()), H5Sclose, kReading, path + ": dataspace");
-  const int rank = H5Sget_simple_extent_ndims(space.get());
-  std::vector<hsize_t> dims(static_cast<std::size_t>(std::max(rank, 0)));
-  if (rank > 0) H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr);
-  std::vector<hsize_t> expected = {rows};
-  if (Stored<T>::kColumns != 1) expected.push_back(Stored<T>::kColumns);
-  if (dims != expected)
-    throw Refusal(std::string(kReading) + path + " has shape " + dims_text(dims) + ", expected " +
-                  dims_text(expected));
-  return dataset;
-}
-
-hsize_t rows_of(hid_t file, const std::string& path) {
-  const htri_t exists = H5Lexists(file, path.c_str(), H5P_DEFAULT);
-  if (exists <= 0) throw Refusal(std::string(kReading) + "no dataset " + path);
-  Hid dataset = checked(H5Dopen2(file, path.c_str(), H5P_DEFAULT), H5Dclose, kReading,
-                        "cannot open dataset " + path);
-  Hid space = checked(H5Dget_space(dataset.get()), H5Sclose, kReading, path + ": dataspace");
-  if (H5Sget_simple_extent_ndims(space.get()) < 1)
-    throw Refusal(std::string(kReading) + path + " is not an array");
-  hsize_t dims[H5S_MAX_RANK] = {};
-  H5Sget_simple_extent_dims(space.get(), dims, nullptr);
-  return dims[0];
-}
-
 // Particles [N r / P, N (r + 1) / P) go to rank r: contiguous, in file order, shares within one.
 Rows share_of(hsize_t total, MPI_Comm comm) {
   const auto r = static_cast<hsize_t>(rank_of(comm));
@@ -671,6 +301,29 @@ Rows share_of(hsize_t total, MPI_Comm comm) {
   // N r / P without forming N r: N = q P + m gives q r + m r / P, and m r < P^2.
   const auto start = [&](hsize_t k) { return total / p * k + total % p * k / p; };
   return Rows{total, start(r), start(r + 1) - start(r)};
+}
+
+// The size of a checkpoint file of n particles and m springs: the arrays, with room for HDF5's
+// metadata.
+std::uint64_t estimated_bytes(std::uint64_t n, std::uint64_t m) {
+  std::uint64_t per_particle = sizeof(std::uint8_t);  // contacts/count
+  for_each_field(kCheckpoint, [&](const auto& field) {
+    per_particle += sizeof(typename std::decay_t<decltype(field)>::value_type);
+  });
+  const std::uint64_t data = n * per_particle + m * (sizeof(std::uint64_t) + sizeof(Vec3));
+  return data + data / 50 + (std::uint64_t{1} << 18);
+}
+
+// Why `bytes` will not fit in `dir`'s file system, or empty. A write that fails half-way cannot
+// be undone alike on every rank (parallel HDF5 then waits in its flush for the rank that failed),
+// so a full disk is caught before the file is opened.
+std::string space_shortfall(const fs::path& dir, std::uint64_t bytes) {
+  struct statvfs fs_info {};
+  if (statvfs(dir.c_str(), &fs_info) != 0) return {};  // cannot tell: let the write say
+  const std::uint64_t free = static_cast<std::uint64_t>(fs_info.f_bavail) * fs_info.f_frsize;
+  if (free >= bytes) return {};
+  return "not enough space on the disk of " + dir.string() + ": about " +
+         std::to_string(bytes / 1024) + " KiB needed, " + std::to_string(free / 1024) + " KiB free";
 }
 
 std::string particles_path(const char* name) {
@@ -684,7 +337,7 @@ void write_checkpoint(const std::filesystem::path& path, CheckpointMeta meta,
   const QuietHdf5 quiet;
   const bool root = rank_of(comm) == 0;
   // Rank 0's name, so that every rank creates, renames and reports the same file.
-  const fs::path target = broadcast(path.string(), 0, comm);
+  const fs::path target = comm::broadcast(path.string(), 0, comm);
   const fs::path temporary = target.string() + ".tmp";
   const std::string file = target.string();
 
@@ -723,12 +376,15 @@ void write_checkpoint(const std::filesystem::path& path, CheckpointMeta meta,
   if (root) {
     std::error_code ec;
     const fs::path parent = target.parent_path().empty() ? fs::path(".") : target.parent_path();
-    if (!fs::is_directory(parent, ec)) error = "no directory " + parent.string();
+    if (!fs::is_directory(parent, ec))
+      error = "no directory " + parent.string();
+    else
+      error = space_shortfall(parent, estimated_bytes(particles.total, springs.total));
   }
   error = agree(error, comm);
   if (error.empty()) {
-    error = agree(
-        attempt([&] {
+    error = attempt_together(
+        [&] {
           Hid fapl = file_access(comm, kWriting);
           // The 1.8 format checksums its metadata (object headers, B-trees), so HDF5
           // itself notices damage there; 1.8 and later libraries read it.
@@ -743,6 +399,7 @@ void write_checkpoint(const std::filesystem::path& path, CheckpointMeta meta,
           // Every element is written; filling first would write the file twice.
           check(H5Pset_fill_time(dcpl.get(), H5D_FILL_TIME_NEVER), kWriting, "dcpl");
           Hid dxpl = collective_transfer(kWriting);
+          std::string late;  // see defer()
           {
             Hid root_group =
                 checked(H5Gopen2(h5.get(), "/", H5P_DEFAULT), H5Gclose, kWriting, "root group");
@@ -753,25 +410,24 @@ void write_checkpoint(const std::filesystem::path& path, CheckpointMeta meta,
                             H5Gclose, kWriting, "cannot create group particles");
             for_each_array(store, [&](const char* name, const auto& array) {
               write_rows(g.get(), particles_path(name), name, array.data(), particles, dcpl.get(),
-                         dxpl.get());
+                         dxpl.get(), late);
             });
           }
           {
             Hid g = checked(H5Gcreate2(h5.get(), kContacts, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
                             H5Gclose, kWriting, "cannot create group contacts");
             write_rows(g.get(), "contacts/count", "count", counts.data(), particles, dcpl.get(),
-                       dxpl.get());
+                       dxpl.get(), late);
             write_rows(g.get(), "contacts/partner", "partner", partners.data(), springs, dcpl.get(),
-                       dxpl.get());
+                       dxpl.get(), late);
             write_rows(g.get(), "contacts/spring", "spring", spring_values.data(), springs,
-                       dcpl.get(), dxpl.get());
+                       dcpl.get(), dxpl.get(), late);
           }
           // Onto the disk before the rename makes it the checkpoint.
-          check(H5Fflush(h5.get(), H5F_SCOPE_GLOBAL), kWriting,
-                "cannot flush " + temporary.string());
-          if (!h5.reset())
-            throw Refusal("cannot close " + temporary.string() + ": " + hdf5_reason());
-        }),
+          defer(H5Fflush(h5.get(), H5F_SCOPE_GLOBAL), late, "cannot flush " + temporary.string());
+          defer(h5.reset() ? 0 : -1, late, "cannot close " + temporary.string());
+          if (!late.empty()) throw Refusal(late);
+        },
         comm);
   }
   MPI_Barrier(comm);
@@ -802,7 +458,7 @@ CheckpointMeta read_checkpoint(const std::filesystem::path& path, ParticleStore&
                                MPI_Comm comm) {
   QuietHdf5 quiet;
   const long failures_before = hdf5_failures;
-  const fs::path source = broadcast(path.string(), 0, comm);
+  const fs::path source = comm::broadcast(path.string(), 0, comm);
   const std::string file = source.string();
   const auto refuse = [&](const std::string& error) {
     if (error.empty()) return;
@@ -825,62 +481,63 @@ CheckpointMeta read_checkpoint(const std::filesystem::path& path, ParticleStore&
   Rows particles, springs;
   std::vector<std::pair<std::string, Hid>> arrays;
   Hid counts_set, partner_set, spring_set;
-  refuse(agree(attempt([&] {
-                 Hid fapl = file_access(comm, kReading);
-                 h5 = checked(H5Fopen(source.c_str(), H5F_ACC_RDONLY, fapl.get()), H5Fclose,
-                              kReading, "HDF5 cannot open it");
-                 Hid root_group = checked(H5Gopen2(h5.get(), "/", H5P_DEFAULT), H5Gclose, kReading,
-                                          "the root group (which holds the attributes)");
-                 const AttributeReader attributes(root_group.get());
-                 if (!attributes.exists("format"))
-                   throw Refusal("not a grainflow checkpoint (no 'format' attribute)");
-                 std::string format;
-                 try {
-                   format = attributes.text("format");
-                 } catch (const Refusal&) {
-                   throw Refusal("not a grainflow checkpoint (its 'format' is not text)");
-                 }
-                 if (format != kFormat)
-                   throw Refusal("not a grainflow checkpoint (format '" + format + "')");
-                 const std::int64_t version = attributes.integer("version");
-                 if (version < kOldestReadableCheckpointVersion || version > kCheckpointVersion)
-                   throw Refusal("checkpoint version " + std::to_string(version) +
-                                 ", this grainflow reads versions " +
-                                 std::to_string(kOldestReadableCheckpointVersion) + " to " +
-                                 std::to_string(kCheckpointVersion));
-                 meta = read_meta(attributes, version);
-                 meta.version = static_cast<int>(version);
-                 stored_checksum = attributes.uint64("checksum");
+  refuse(attempt_together(
+      [&] {
+        Hid fapl = file_access(comm, kReading);
+        h5 = checked(H5Fopen(source.c_str(), H5F_ACC_RDONLY, fapl.get()), H5Fclose, kReading,
+                     "HDF5 cannot open it");
+        Hid root_group = checked(H5Gopen2(h5.get(), "/", H5P_DEFAULT), H5Gclose, kReading,
+                                 "the root group (which holds the attributes)");
+        const AttributeReader attributes(root_group.get());
+        if (!attributes.exists("format"))
+          throw Refusal("not a grainflow checkpoint (no 'format' attribute)");
+        std::string format;
+        try {
+          format = attributes.text("format");
+        } catch (const Refusal&) {
+          throw Refusal("not a grainflow checkpoint (its 'format' is not text)");
+        }
+        if (format != kFormat)
+          throw Refusal("not a grainflow checkpoint (format '" + format + "')");
+        const std::int64_t version = attributes.integer("version");
+        if (version < kOldestReadableCheckpointVersion || version > kCheckpointVersion)
+          throw Refusal("checkpoint version " + std::to_string(version) +
+                        ", this grainflow reads versions " +
+                        std::to_string(kOldestReadableCheckpointVersion) + " to " +
+                        std::to_string(kCheckpointVersion));
+        meta = read_meta(attributes, version);
+        meta.version = static_cast<int>(version);
+        stored_checksum = attributes.uint64("checksum");
 
-                 const hsize_t n = rows_of(h5.get(), particles_path("id"));
-                 if (meta.particle_count < 0 || static_cast<hsize_t>(meta.particle_count) != n)
-                   throw Refusal(std::string(kReading) + "particles/id holds " + std::to_string(n) +
-                                 " particles, the particle_count attribute says " +
-                                 std::to_string(meta.particle_count));
-                 for_each_array(loaded, [&](const char* name, const auto& array) {
-                   using T = typename std::decay_t<decltype(array)>::value_type;
-                   arrays.emplace_back(name, open_dataset<T>(h5.get(), particles_path(name), n));
-                 });
-                 counts_set = open_dataset<std::uint8_t>(h5.get(), "contacts/count", n);
-                 const hsize_t m = rows_of(h5.get(), "contacts/partner");
-                 partner_set = open_dataset<std::uint64_t>(h5.get(), "contacts/partner", m);
-                 spring_set = open_dataset<Vec3>(h5.get(), "contacts/spring", m);
-                 particles = share_of(n, comm);
-                 springs.total = m;
-               }),
-               comm));
+        const hsize_t n = rows_of(h5.get(), particles_path("id"));
+        if (meta.particle_count < 0 || static_cast<hsize_t>(meta.particle_count) != n)
+          throw Refusal(std::string(kReading) + "particles/id holds " + std::to_string(n) +
+                        " particles, the particle_count attribute says " +
+                        std::to_string(meta.particle_count));
+        for_each_array(loaded, [&](const char* name, const auto& array) {
+          using T = typename std::decay_t<decltype(array)>::value_type;
+          arrays.emplace_back(name, open_dataset<T>(h5.get(), particles_path(name), n));
+        });
+        counts_set = open_dataset<std::uint8_t>(h5.get(), "contacts/count", n);
+        const hsize_t m = rows_of(h5.get(), "contacts/partner");
+        partner_set = open_dataset<std::uint64_t>(h5.get(), "contacts/partner", m);
+        spring_set = open_dataset<Vec3>(h5.get(), "contacts/spring", m);
+        particles = share_of(n, comm);
+        springs.total = m;
+      },
+      comm));
 
   loaded.append_locals(particles.count);
   Hid dxpl;
   std::vector<std::uint8_t> counts(particles.count);
   std::uint64_t m_local = 0;
-  refuse(agree(attempt([&] {
-                 dxpl = collective_transfer(kReading);
-                 read_rows(counts_set.get(), "contacts/count", counts.data(), particles,
-                           dxpl.get());
-                 for (const std::uint8_t count : counts) m_local += count;
-               }),
-               comm));
+  refuse(attempt_together(
+      [&] {
+        dxpl = collective_transfer(kReading);
+        read_rows(counts_set.get(), "contacts/count", counts.data(), particles, dxpl.get());
+        for (const std::uint8_t count : counts) m_local += count;
+      },
+      comm));
   const std::uint64_t m_total = sum_all(m_local, comm);
   if (m_total != springs.total)
     refuse(std::string(kReading) + "the contact counts add up to " + std::to_string(m_total) +
@@ -889,26 +546,26 @@ CheckpointMeta read_checkpoint(const std::filesystem::path& path, ParticleStore&
   springs.count = m_local;
 
   std::uint64_t local_hash = 0;
-  refuse(agree(attempt([&] {
-                 std::size_t k = 0;
-                 for_each_array(loaded, [&](const char* name, auto& array) {
-                   read_rows(arrays[k++].second.get(), particles_path(name), array.data(),
-                             particles, dxpl.get());
-                 });
-                 std::vector<std::uint64_t> partners(springs.count);
-                 std::vector<Vec3> values(springs.count, Vec3::Zero());
-                 read_rows(partner_set.get(), "contacts/partner", partners.data(), springs,
-                           dxpl.get());
-                 read_rows(spring_set.get(), "contacts/spring", values.data(), springs, dxpl.get());
-                 std::size_t first = 0;
-                 for (std::size_t i = 0; i < counts.size(); ++i) {
-                   loaded.history.set(i, std::span(partners).subspan(first, counts[i]),
-                                      std::span(values).subspan(first, counts[i]));
-                   first += counts[i];
-                 }
-                 local_hash = local_particle_hash(loaded);
-               }),
-               comm));
+  refuse(attempt_together(
+      [&] {
+        std::size_t k = 0;
+        for_each_array(loaded, [&](const char* name, auto& array) {
+          read_rows(arrays[k++].second.get(), particles_path(name), array.data(), particles,
+                    dxpl.get());
+        });
+        std::vector<std::uint64_t> partners(springs.count);
+        std::vector<Vec3> values(springs.count, Vec3::Zero());
+        read_rows(partner_set.get(), "contacts/partner", partners.data(), springs, dxpl.get());
+        read_rows(spring_set.get(), "contacts/spring", values.data(), springs, dxpl.get());
+        std::size_t first = 0;
+        for (std::size_t i = 0; i < counts.size(); ++i) {
+          loaded.history.set(i, std::span(partners).subspan(first, counts[i]),
+                             std::span(values).subspan(first, counts[i]));
+          first += counts[i];
+        }
+        local_hash = local_particle_hash(loaded);
+      },
+      comm));
   // Hashed from what the store now holds, so the check covers the whole way from disk.
   if (meta_hash(meta) + sum_all(local_hash, comm) != stored_checksum)
     refuse(std::string(kReading) + "checksum mismatch (the data differ from what was written)");
