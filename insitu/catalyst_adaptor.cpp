@@ -1,7 +1,6 @@
 #include "insitu/catalyst_adaptor.hpp"
 
 #include <algorithm>
-#include <chrono>
 #include <cstdlib>
 #include <fstream>
 #include <iomanip>
@@ -24,6 +23,7 @@
 #include <vtkSmartPointer.h>
 #include <vtkStringArray.h>
 
+#include "engine/communicator.hpp"
 #include "engine/errors.hpp"
 #include "insitu/catalyst_channels.hpp"
 #include "insitu/movie.hpp"
@@ -46,20 +46,60 @@ constexpr int kMovieFps = 10;
 
 // Neither vtkCPPythonPipeline::CreateAndInitializePipeline nor a pipeline's CoProcess reports a
 // Python exception raised by the script (both return success; ParaView 5.11). Python prints
-// every such exception through sys.excepthook, so a hook records the last one in an environment
-// variable that C++ reads back after each call into a script.
+// every such exception through sys.excepthook, so a hook records the first one of each call into
+// a script (the later ones follow from it: ParaView's own code calling a module that failed to
+// load) in an environment variable that C++ reads back, with the script's deepest line in the
+// traceback, and prints only that first traceback. Python runs with PYTHONINSPECT set, so that a
+// script's sys.exit (SystemExit) reaches the hook too instead of ending the process.
 constexpr const char* kErrorVariable = "GRAINFLOW_PIPELINE_ERROR";
-constexpr const char* kErrorHook = R"(
+constexpr const char* kScriptVariable = "GRAINFLOW_PIPELINE_SCRIPT";
+constexpr const char* kErrorHook = R"py(
 import os as _grainflow_os, sys as _grainflow_sys
 def _grainflow_excepthook(kind, value, tb, _previous=_grainflow_sys.excepthook):
-    _grainflow_os.environ["GRAINFLOW_PIPELINE_ERROR"] = "%s: %s" % (kind.__name__, value)
-    _previous(kind, value, tb)
+    env = _grainflow_os.environ
+    if "GRAINFLOW_PIPELINE_ERROR" in env:
+        return
+    path = env.get("GRAINFLOW_PIPELINE_SCRIPT", "")
+    script = _grainflow_os.path.basename(path)
+    line, walk = None, tb
+    while walk is not None:
+        # ParaView compiles the script's text, under its file name, after a newline: one line
+        # more than in the file. A frame of the file itself (a later import) has its path.
+        name = walk.tb_frame.f_code.co_filename
+        if name == path:
+            line = walk.tb_lineno
+        elif name == script:
+            line = walk.tb_lineno - 1
+        walk = walk.tb_next
+    if kind is SystemExit:
+        text = "the script called sys.exit(%r)" % (value.code,)
+    else:
+        text = "%s: %s" % (kind.__name__, value)
+    if line is not None:
+        text += " (%s, line %d)" % (script, line)
+    env["GRAINFLOW_PIPELINE_ERROR"] = text
+    if kind is not SystemExit:
+        _previous(kind, value, tb)
 _grainflow_sys.excepthook = _grainflow_excepthook
-)";
+)py";
+// Compiles the script before ParaView imports it: a syntax error is then reported with its own
+// line (ParaView's import wrapper shifts it by one) and without the second traceback of the
+// wrapper's next statement.
+constexpr const char* kSyntaxCheck = R"py(
+import os as _grainflow_os
+try:
+    _grainflow_path = _grainflow_os.environ["GRAINFLOW_PIPELINE_SCRIPT"]
+    with open(_grainflow_path, "rb") as _grainflow_file:
+        compile(_grainflow_file.read(), _grainflow_path, "exec")
+except SyntaxError as _grainflow_error:
+    _grainflow_os.environ["GRAINFLOW_PIPELINE_ERROR"] = "%s: %s (%s, line %s)" % (
+        type(_grainflow_error).__name__, _grainflow_error.msg,
+        _grainflow_os.path.basename(_grainflow_path), _grainflow_error.lineno)
+except OSError as _grainflow_error:
+    _grainflow_os.environ["GRAINFLOW_PIPELINE_ERROR"] = "cannot read it: %s" % _grainflow_error
+)py";
 
-double wall_s() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
+using comm::wall_time_s;
 
 std::string json_string(const std::string& s) {
   std::string out = "\"";
@@ -104,7 +144,36 @@ class WorkingDirectory {
   fs::path previous_;
 };
 
+// The error the hook recorded in the last call into a script, with where its traceback is.
 std::string last_python_error() {
+  const char* e = std::getenv(kErrorVariable);
+  if (e == nullptr) return {};
+  const std::string error = e;
+  return error.starts_with("the script called sys.exit") ? error
+                                                         : error + " (Python's traceback is above)";
+}
+
+// Before a call into `script`: no error yet, and the hook knows which file's lines to report.
+// Set through Python's os.environ (Python reads the environment once, at start-up); the path
+// goes in as hex, so that no character of it needs quoting.
+void before_call(const fs::path& script) {
+  std::string hex;
+  for (const unsigned char c : script.string()) {
+    constexpr char kDigits[] = "0123456789abcdef";
+    hex += kDigits[c >> 4];
+    hex += kDigits[c & 15];
+  }
+  const std::string code = std::string("import os as _grainflow_os\n") +
+                           "_grainflow_os.environ.pop('" + kErrorVariable + "', None)\n" +
+                           "_grainflow_os.environ['" + kScriptVariable + "'] = bytes.fromhex('" +
+                           hex + "').decode()\n";
+  vtkPythonInterpreter::RunSimpleString(code.c_str());
+}
+
+// A syntax error in `script`, or empty.
+std::string syntax_error(const fs::path& script) {
+  before_call(script);
+  vtkPythonInterpreter::RunSimpleString(kSyntaxCheck);
   const char* e = std::getenv(kErrorVariable);
   return e != nullptr ? std::string(e) : std::string();
 }
@@ -126,7 +195,7 @@ struct PipelineRun {
 struct CatalystAdaptor::Impl {
   Impl(const CaseConfig& c, MPI_Comm engine_comm, const fs::path& output_dir, std::ostream& l)
       : config(c), insitu(*c.insitu), out(fs::absolute(output_dir)), log(l) {
-    created_s = wall_s();
+    created_s = wall_time_s();
     MPI_Comm_dup(engine_comm, &comm);
     MPI_Comm_rank(comm, &rank);
     MPI_Comm_size(comm, &ranks);
@@ -138,8 +207,7 @@ struct CatalystAdaptor::Impl {
   void finish();
   void report(double movies_s, const std::vector<std::string>& movie_lines);
   std::string context() const { return config.source_path + ": [insitu]"; }
-  [[noreturn]] void fail_collectively(int failed_index, const std::string& my_error,
-                                      const std::string& when);
+  void fail_together(int my_failed, const std::string& my_error, const std::string& when);
 
   const CaseConfig& config;
   InsituConfig insitu;
@@ -176,12 +244,17 @@ struct CatalystAdaptor::Impl {
   bool finished = false;
 };
 
-void CatalystAdaptor::Impl::fail_collectively(int failed_index, const std::string& my_error,
-                                              const std::string& when) {
-  const PipelineRun& p = pipelines[static_cast<std::size_t>(failed_index)];
-  throw InputError(context() + " pipeline " + p.script.string() + " " + when + ": " +
-                   (my_error.empty() ? "a Python error on another rank" : my_error) +
-                   " (Python's traceback is above)");
+// Collective: when any rank's script failed (my_failed is its index, or -1), every rank stops
+// with the first failing rank's message, as bad input (exit 2).
+void CatalystAdaptor::Impl::fail_together(int my_failed, const std::string& my_error,
+                                          const std::string& when) {
+  comm::Failure mine;
+  if (my_failed >= 0) {
+    const PipelineRun& p = pipelines[static_cast<std::size_t>(my_failed)];
+    mine = {kExitBadInput,
+            context() + " pipeline " + p.script.string() + " " + when + ": " + my_error};
+  }
+  comm::throw_together(mine, comm);
 }
 
 void CatalystAdaptor::Impl::start() {
@@ -236,11 +309,14 @@ void CatalystAdaptor::Impl::start() {
   vtkLogger::SetStderrVerbosity(vtkLogger::VERBOSITY_WARNING);
   opaque_comm = std::make_unique<vtkMPICommunicatorOpaqueComm>(&comm);
   processor = vtkSmartPointer<vtkCPProcessor>::New();
+  // Inspect mode makes a script's SystemExit an exception like any other (see kErrorHook).
+  setenv("PYTHONINSPECT", "1", 1);
   int ok = processor->Initialize(*opaque_comm, out.c_str()) != 0 ? 1 : 0;
   if (ok) ok = vtkPythonInterpreter::Initialize() ? 1 : 0;
+  unsetenv("PYTHONINSPECT");
   if (ok) ok = vtkPythonInterpreter::RunSimpleString(kErrorHook) == 0 ? 1 : 0;
-  MPI_Allreduce(MPI_IN_PLACE, &ok, 1, MPI_INT, MPI_MIN, comm);
-  if (!ok) throw RunError("in-situ: ParaView Catalyst or its Python could not be initialised");
+  if (comm::any(!ok, comm))
+    throw RunError("in-situ: ParaView Catalyst or its Python could not be initialised");
 
   WorkingDirectory in_output(out);
   const int none = static_cast<int>(pipelines.size());
@@ -248,20 +324,23 @@ void CatalystAdaptor::Impl::start() {
   std::string error;
   for (std::size_t i = 0; i < pipelines.size() && mine == none; ++i) {
     PipelineRun& p = pipelines[i];
-    unsetenv(kErrorVariable);
+    error = syntax_error(p.script);
+    if (!error.empty()) {
+      mine = static_cast<int>(i);
+      break;
+    }
+    before_call(p.script);
     p.pipeline = vtkCPPythonPipeline::CreateAndInitializePipeline(p.script.c_str());
     error = last_python_error();
     if (!p.pipeline && error.empty()) error = "ParaView could not create a pipeline from it";
     if (!error.empty()) mine = static_cast<int>(i);
   }
-  int first = mine;
-  MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, comm);
-  if (first < none) fail_collectively(first, first == mine ? error : "", "failed to load");
-  setup_s = wall_s() - created_s;
+  fail_together(mine < none ? mine : -1, error, "failed to load");
+  setup_s = wall_time_s() - created_s;
 }
 
 void CatalystAdaptor::Impl::output(const SimulationView& v, bool force) {
-  const double t0 = wall_s();
+  const double t0 = wall_time_s();
   RankLoad mine{};
   const Box& box = v.decomposition.my_box();
   for (int k = 0; k < 3; ++k) {
@@ -289,7 +368,7 @@ void CatalystAdaptor::Impl::output(const SimulationView& v, bool force) {
       log << "in-situ: step " << v.step << ": no particles on any rank, Catalyst not called"
           << std::endl;
     ++skipped_empty;
-    handover_s += wall_s() - t0;
+    handover_s += wall_time_s() - t0;
     return;
   }
 
@@ -314,7 +393,7 @@ void CatalystAdaptor::Impl::output(const SimulationView& v, bool force) {
     data->GetFieldData()->AddArray(time);
     data->GetInformation()->Set(vtkDataObject::DATA_TIME_STEP(), v.time_s);
   }
-  const double t1 = wall_s();
+  const double t1 = wall_time_s();
   handover_s += t1 - t0;
 
   // The pipelines one by one (vtkCPProcessor::CoProcess would run them all and could not say
@@ -322,6 +401,7 @@ void CatalystAdaptor::Impl::output(const SimulationView& v, bool force) {
   const std::size_t n = pipelines.size();
   std::vector<double> status(3 * n, 0.0);
   std::string error;
+  int failed = -1;  // the first pipeline that failed here
   {
     WorkingDirectory in_output(out);
     for (std::size_t i = 0; i < n; ++i) {
@@ -329,27 +409,28 @@ void CatalystAdaptor::Impl::output(const SimulationView& v, bool force) {
       for (unsigned k = 0; k < description->GetNumberOfInputDescriptions(); ++k)
         description->GetInputDescription(k)->Reset();
       if (!force && !p.pipeline->RequestDataDescription(description)) continue;
-      unsetenv(kErrorVariable);
-      const double start = wall_s();
+      before_call(p.script);
+      const double start = wall_time_s();
       const int done = p.pipeline->CoProcess(description);
       status[i] = 1;
-      status[2 * n + i] = wall_s() - start;
+      status[2 * n + i] = wall_time_s() - start;
       std::string e = last_python_error();
       if (e.empty() && !done) e = "its CoProcess reported a failure";
       if (!e.empty()) {
         status[n + i] = 1;
-        if (error.empty()) error = e;
+        if (error.empty()) {
+          error = e;
+          failed = static_cast<int>(i);
+        }
       }
     }
   }
   MPI_Allreduce(MPI_IN_PLACE, status.data(), static_cast<int>(status.size()), MPI_DOUBLE, MPI_MAX,
                 comm);
-  for (std::size_t i = 0; i < n; ++i) {
-    if (status[n + i] > 0) {
-      std::ostringstream when;
-      when << "raised an error at step " << v.step << " (t = " << v.time_s << " s)";
-      fail_collectively(static_cast<int>(i), error, when.str());
-    }
+  if (std::any_of(status.begin() + n, status.begin() + 2 * n, [](double f) { return f > 0; })) {
+    std::ostringstream when;
+    when << "raised an error at step " << v.step << " (t = " << v.time_s << " s)";
+    fail_together(failed, error, when.str());
   }
   for (std::size_t i = 0; i < n; ++i) {
     if (status[i] == 0) continue;
@@ -361,13 +442,13 @@ void CatalystAdaptor::Impl::output(const SimulationView& v, bool force) {
     p.max_s = std::max(p.max_s, seconds);
   }
   ++outputs;
-  calls_s += wall_s() - t1;
+  calls_s += wall_time_s() - t1;
 }
 
 void CatalystAdaptor::Impl::finish() {
   if (finished) return;
   finished = true;
-  const double t0 = wall_s();
+  const double t0 = wall_time_s();
   int mpi_finalized = 0;
   MPI_Finalized(&mpi_finalized);
   {
@@ -384,11 +465,11 @@ void CatalystAdaptor::Impl::finish() {
   opaque_comm.reset();
   if (comm != MPI_COMM_NULL && !mpi_finalized) MPI_Comm_free(&comm);
   comm = MPI_COMM_NULL;
-  finalize_s = wall_s() - t0;
+  finalize_s = wall_time_s() - t0;
 }
 
 void CatalystAdaptor::Impl::report(double movies_s, const std::vector<std::string>& movie_lines) {
-  const double wall = wall_s() - created_s - movies_s;
+  const double wall = wall_time_s() - created_s - movies_s;
   const double insitu_s = setup_s + handover_s + calls_s + finalize_s;
   const double percent = wall > 0 ? 100.0 * insitu_s / wall : 0.0;
   std::ostringstream line;
@@ -479,9 +560,9 @@ void CatalystAdaptor::on_finish(const SimulationView& v) {
   double movies_s = 0;
   std::vector<std::string> movie_lines;
   if (m.rank == 0) {
-    const double t0 = wall_s();
+    const double t0 = wall_time_s();
     movie_lines = assemble_movies(m.out / "images", kMovieFps);
-    movies_s = wall_s() - t0;
+    movies_s = wall_time_s() - t0;
     m.report(movies_s, movie_lines);
   }
 }

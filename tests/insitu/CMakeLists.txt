@@ -69,9 +69,10 @@ if(TARGET grainflow)
   set(insitu_case ${PROJECT_SOURCE_DIR}/tests/data/insitu_cases/tiny_hopper.toml)
 
   # grainflow_insitu_test(NAME NP n MODE mode INSITU "key = value|..." [STEPS_PER_CALL k]
-  #                       [SCRIPT path]): one run_insitu_case.cmake run (see its header).
+  #                       [SCRIPT path] [LINE n]): one run_insitu_case.cmake run (see its
+  #                       header).
   function(grainflow_insitu_test name)
-    cmake_parse_arguments(ARG "" "NP;MODE;INSITU;STEPS_PER_CALL;SCRIPT" "" ${ARGN})
+    cmake_parse_arguments(ARG "" "NP;MODE;INSITU;STEPS_PER_CALL;SCRIPT;LINE" "" ${ARGN})
     add_test(NAME ${name}
       COMMAND ${CMAKE_COMMAND}
         -DMODE=${ARG_MODE}
@@ -82,6 +83,7 @@ if(TARGET grainflow)
         -DINSITU=${ARG_INSITU}
         -DSTEPS_PER_CALL=${ARG_STEPS_PER_CALL}
         -DSCRIPT=${ARG_SCRIPT}
+        -DLINE=${ARG_LINE}
         -DOUT=${CMAKE_CURRENT_BINARY_DIR}/${name}_out
         -DNP=${ARG_NP}
         -DMPIEXEC=${grainflow_mpiexec_command}
@@ -117,6 +119,17 @@ if(TARGET grainflow)
   grainflow_insitu_test(insitu_script_error_at_run NP 2 MODE error
     SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/broken_runtime.py
     INSITU "pipelines = [\"${CMAKE_CURRENT_SOURCE_DIR}/broken_runtime.py\"]|interval_steps = 1000")
+  # A script's sys.exit, syntax error or exception: exit 2 on every rank, the script's own line
+  # in the message, one traceback at most (none for sys.exit and syntax errors) and no second
+  # one from ParaView's code.
+  foreach(kind_line exits:7 syntax_error:6 raises:12)
+    string(REPLACE ":" ";" kind_line ${kind_line})
+    list(GET kind_line 0 kind)
+    list(GET kind_line 1 line)
+    set(script ${CMAKE_CURRENT_SOURCE_DIR}/script_${kind}.py)
+    grainflow_insitu_test(insitu_script_${kind} NP 2 MODE error SCRIPT ${script} LINE ${line}
+      INSITU "pipelines = [\"${script}\"]|interval_steps = 1000")
+  endforeach()
   # In-situ output leaves the physics alone.
   grainflow_insitu_test(insitu_physics_unchanged NP 2 MODE identical
     INSITU "pipelines = [\"layers\", \"extracts\"]|interval_steps = 2000|image_size = [320, 240]")

@@ -12,6 +12,7 @@
 #   LAYERS      the case's layer count;  PARTICLES  its particle count
 #   DIAMETER    "DMIN DMAX";  DOMAIN  "XMIN YMIN ZMIN XMAX YMAX ZMAX" (the case's, for extracts)
 #   SCRIPT      for MODE error: the broken script the message must name
+#   LINE        for MODE error, optional: the script's line the message must name
 #
 # Modes:
 #   pipelines  built-in pipelines: each image series holds one PNG per call, named by the steps
@@ -20,7 +21,9 @@
 #              decomposition image every rank's; with extracts, check_extracts.py reopens the
 #              .pvd files with ParaView's readers
 #   v2         a version-2 script (as Save Catalyst State writes it) wrote its PNGs at the cadence
-#   error      a broken script stops the run with exit code 2 and a message naming it, in time
+#   error      a broken script stops the run with exit code 2 and a message naming it, in time;
+#              with LINE, the message names "SCRIPT's file name, line LINE", once, and no rank
+#              prints more than one Python traceback
 #   identical  the same case with and without [insitu]: identical physics (reproducible mode)
 #   own_xvfb   no DISPLAY and no xvfb-run: grainflow starts its own Xvfb, renders, and the server
 #              is gone once the run has ended
@@ -239,6 +242,21 @@ elseif(MODE STREQUAL "error")
     message(FATAL_ERROR "the message does not name ${SCRIPT}:\n${run_output}")
   endif()
   string(REGEX MATCH "grainflow: error: [^\n]*" line "${run_output}")
+  if(DEFINED LINE AND NOT LINE STREQUAL "")
+    get_filename_component(script_name "${SCRIPT}" NAME)
+    string(FIND "${line}" "${script_name}, line ${LINE})" at_line)
+    if(at_line LESS 0)
+      message(FATAL_ERROR "the message does not name ${script_name}, line ${LINE}:\n${run_output}")
+    endif()
+    string(REGEX MATCHALL "grainflow: error: " errors "${run_output}")
+    string(REGEX MATCHALL "Traceback \\(most recent call last\\)" tracebacks "${run_output}")
+    list(LENGTH errors n_errors)
+    list(LENGTH tracebacks n_tracebacks)
+    if(NOT n_errors EQUAL 1 OR n_tracebacks GREATER NP)
+      message(FATAL_ERROR "${n_errors} error messages (expected 1) and ${n_tracebacks} "
+                          "tracebacks (at most one a rank):\n${run_output}")
+    endif()
+  endif()
   message(STATUS "refused as it should be: ${line}")
 
 elseif(MODE STREQUAL "identical")
