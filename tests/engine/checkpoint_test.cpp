@@ -23,6 +23,7 @@
 #include <random>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "checkpoint_test_config.hpp"
@@ -47,16 +48,10 @@ int world_size() {
 }
 
 std::string broadcast(std::string s, MPI_Comm comm = MPI_COMM_WORLD) {
-  unsigned long n = s.size();
-  MPI_Bcast(&n, 1, MPI_UNSIGNED_LONG, 0, comm);
-  s.resize(n);
-  MPI_Bcast(s.data(), static_cast<int>(n), MPI_CHAR, 0, comm);
-  return s;
+  return comm::broadcast(std::move(s), 0, comm);
 }
 bool broadcast(bool b) {
-  int v = b;
-  MPI_Bcast(&v, 1, MPI_INT, 0, MPI_COMM_WORLD);
-  return v != 0;
+  return comm::broadcast(b ? 1 : 0, 0, MPI_COMM_WORLD) != 0;
 }
 
 using testing::Checks;
