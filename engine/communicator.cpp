@@ -1,5 +1,7 @@
 #include "engine/communicator.hpp"
 
+#include <chrono>
+
 #include "engine/errors.hpp"
 
 namespace grainflow::comm {
@@ -49,8 +51,8 @@ double wall_time_s() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
-double seconds_since(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+double seconds_since(double start_s) {
+  return wall_time_s() - start_s;
 }
 
 Failure failure_of(const std::exception& e, const std::string& prefix) {

@@ -2,7 +2,6 @@
 // The project's comm layer: rank and size, string broadcast, sums, wall-clock time, and the one
 // way every rank agrees on a failure: the first failing rank's failure wins, it is printed
 // once, and every rank stops together with the same exit code.
-#include <chrono>
 #include <cstdint>
 #include <exception>
 #include <string>
@@ -47,8 +46,8 @@ bool any(bool flag, MPI_Comm comm);
 
 /// Wall-clock seconds since an arbitrary epoch (steady: differences are durations).
 double wall_time_s();
-/// Wall-clock seconds since `start`.
-double seconds_since(std::chrono::steady_clock::time_point start);
+/// Wall-clock seconds since `start_s`, a wall_time_s() reading.
+double seconds_since(double start_s);
 
 /// A failure on one rank, as the exit code it maps to (engine/errors.hpp) and its message.
 /// exit_code 0 is no failure. A peer failure (a rank that stopped only because another failed,

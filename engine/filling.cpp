@@ -1,7 +1,6 @@
 #include "engine/filling.hpp"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <sstream>
 
@@ -11,7 +10,7 @@
 namespace grainflow {
 
 FillingOutcome fill_until_settled(Simulation& sim, const FillingConfig& filling) {
-  const auto start = std::chrono::steady_clock::now();
+  const double start = comm::wall_time_s();
   // Checks fall on multiples of the interval, so a restart mid-filling checks at the same
   // times as the uninterrupted run.
   const double dt = sim.time_step_s();

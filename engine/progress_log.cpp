@@ -4,13 +4,15 @@
 #include <array>
 #include <cstdio>
 
+#include "engine/communicator.hpp"
+
 namespace grainflow {
 
 ProgressLog::ProgressLog(std::ostream& out, double interval_s)
     : out_(out), interval_s_(interval_s) {}
 
 void ProgressLog::on_start(const SimulationView& v) {
-  last_wall_ = std::chrono::steady_clock::now();
+  last_wall_s_ = comm::wall_time_s();
   last_step_ = v.step;
   next_s_ = v.time_s + interval_s_;
 }
@@ -40,10 +42,10 @@ void ProgressLog::print(const SimulationView& v) {
   MPI_Reduce(mine.data(), most.data(), 4, MPI_DOUBLE, MPI_MAX, 0, v.comm);
   MPI_Reduce(mine.data(), sum.data(), 4, MPI_DOUBLE, MPI_SUM, 0, v.comm);
   window_compute_s_ = window_comm_s_ = 0;
-  const auto now = std::chrono::steady_clock::now();
-  const double wall = std::chrono::duration<double>(now - last_wall_).count();
+  const double now = comm::wall_time_s();
+  const double wall = now - last_wall_s_;
   const double rate = wall > 0 ? static_cast<double>(total[0] * (v.step - last_step_)) / wall : 0;
-  last_wall_ = now;
+  last_wall_s_ = now;
   last_step_ = v.step;
   int rank = 0, size = 1;
   MPI_Comm_rank(v.comm, &rank);

@@ -1,6 +1,5 @@
 #pragma once
 // Rank 0's progress line at a cadence of simulated time.
-#include <chrono>
 #include <cstdint>
 #include <ostream>
 
@@ -25,7 +24,7 @@ class ProgressLog : public Observer {
   std::int64_t last_step_ = 0;
   double window_compute_s_ = 0;  // this rank's compute and comm time since the last line
   double window_comm_s_ = 0;
-  std::chrono::steady_clock::time_point last_wall_;
+  double last_wall_s_ = 0;  // comm::wall_time_s() at the last line
 };
 
 }  // namespace grainflow

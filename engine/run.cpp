@@ -1,7 +1,6 @@
 #include "engine/run.hpp"
 
 #include <cerrno>
-#include <chrono>
 #include <cstdio>
 #include <cstring>
 #include <iomanip>
@@ -279,7 +278,7 @@ RunSummary run_case(const CaseConfig& config, MPI_Comm comm,
   s.start_step = sim.step_count();
   const std::int64_t builds_before = sim.list_builds();
   s.restarted_from = begin.restarted_from.string();
-  const auto start = std::chrono::steady_clock::now();
+  const double start = comm::wall_time_s();
   double end_time_s = config.end_time_s;
   const bool filled =
       !config.filling || fill(config, sim, begin, own, output_dir, s, end_time_s, log);
@@ -289,7 +288,7 @@ RunSummary run_case(const CaseConfig& config, MPI_Comm comm,
                      config.source_path + " (t = " + std::to_string(end_time_s) + " s)");
   if (filled && config.filling && sim.time_s() < s.gate_open_time_s)
     sim.advance_until(s.gate_open_time_s);
-  const auto discharge_start = std::chrono::steady_clock::now();
+  const double discharge_start = comm::wall_time_s();
   if (filled && sim.stop_request() == 0) sim.advance_until(end_time_s);
   // Stopped: the checkpoint first, before the observers' closing work (a final image, movies),
   // since a second signal, or mpirun's SIGKILL a second after its SIGTERM, may follow.

@@ -2,12 +2,12 @@
 
 #include <unistd.h>
 
-#include <chrono>
 #include <csignal>
 #include <cstdlib>
 #include <limits>
 #include <string_view>
 
+#include "engine/communicator.hpp"
 #include "engine/errors.hpp"
 
 namespace grainflow {
@@ -16,7 +16,7 @@ namespace {
 
 volatile std::sig_atomic_t signalled = 0;
 bool has_deadline = false;
-std::chrono::steady_clock::time_point deadline;
+double deadline_s = 0;  // comm::wall_time_s()
 int wall_request = 0;
 
 void on_signal(int sig) {
@@ -41,29 +41,14 @@ void install_stop_handlers() {
 
 void set_wall_time_limit(double seconds) {
   has_deadline = true;
-  deadline = std::chrono::steady_clock::now() +
-             std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                 std::chrono::duration<double>(seconds));
+  deadline_s = comm::wall_time_s() + seconds;
 }
 
 int local_stop_request() {
   if (signalled != 0) return signalled;
-  if (wall_request == 0 && has_deadline && std::chrono::steady_clock::now() >= deadline)
+  if (wall_request == 0 && has_deadline && comm::wall_time_s() >= deadline_s)
     wall_request = kWallTimeLimit;
   return wall_request;
-}
-
-void clear_stop_request() {
-  signalled = 0;
-  wall_request = 0;
-  has_deadline = false;
-}
-
-void request_stop(int code) {
-  if (code == kWallTimeLimit)
-    wall_request = code;
-  else
-    signalled = code;
 }
 
 std::string stop_reason(int code) {

@@ -16,10 +16,6 @@ void install_stop_handlers();
 void set_wall_time_limit(double seconds);
 /// This rank's request: 0 for none, a signal number, or kWallTimeLimit. Cheap (once a step).
 int local_stop_request();
-/// Forgets a request and the wall-time limit (tests, and a run that handled its request).
-void clear_stop_request();
-/// Sets this rank's request as a signal would (tests).
-void request_stop(int code);
 
 /// "SIGTERM", "SIGINT", "SIGUSR1", "the wall-time limit" (or "signal N").
 std::string stop_reason(int code);

@@ -57,6 +57,34 @@ int check(const std::string& case_path, int ranks, MPI_Comm comm) {
   });
 }
 
+// The closing lines of a run that reached its end.
+void print_done(const grainflow::RunSummary& s) {
+  std::cout << "done: " << s.steps << " steps, " << s.simulated_time_s << " s simulated in "
+            << s.wall_time_s << " s wall on " << s.ranks << (s.ranks == 1 ? " rank" : " ranks")
+            << ", imbalance " << s.imbalance_final << ", " << s.rebalances << " rebalances, "
+            << s.particle_steps_per_second << " particle-steps/s, " << s.list_builds
+            << " neighbour-list builds" << std::endl;
+  std::cout << std::setprecision(3) << "memory: " << s.bytes_per_particle
+            << " B per particle (peak RSS " << s.peak_resident_bytes / 1e9 << " GB on " << s.ranks
+            << (s.ranks == 1 ? " rank, " : " ranks, ") << s.resident_before_particles_bytes / 1e9
+            << " GB of it before the particles; engine arrays "
+            << s.engine_bytes / std::max<double>(1, s.particles_final) << " B per particle)"
+            << std::setprecision(6) << std::endl;
+  if (s.has_discharge)
+    std::cout << "discharge: " << s.discharged_mass_kg << " kg passed, steady rate "
+              << s.discharge_rate_kg_per_s << " kg/s; Beverloo (C " << grainflow::kBeverlooC
+              << ", k " << grainflow::kBeverlooK << ", "
+              << (s.circular_orifice ? "circular orifice, D0 = " : "square orifice of side s = ")
+              << s.beverloo_orifice_diameter_m << " m"
+              << (s.circular_orifice ? "" : ", W = (4/pi) C rho_b sqrt(g) (s - k d)^2.5")
+              << "): " << s.beverloo_rate_kg_per_s << " kg/s" << std::endl;
+  if (s.has_filling)
+    std::cout << "filling: settled at t = " << s.settled_time_s << " s, " << s.filling_wall_time_s
+              << " s wall" << (s.restarted_from.empty() ? "" : " (restarted: filled before)")
+              << "; discharge from t = " << s.gate_open_time_s << " s, " << s.discharge_wall_time_s
+              << " s wall" << std::endl;
+}
+
 // The one line a stopped run ends with: why, the checkpoint, and the command that continues it.
 void print_stop(const grainflow::RunSummary& s, const std::string& program,
                 const std::string& case_path, const std::filesystem::path& output_dir) {
@@ -116,36 +144,8 @@ int run(const std::string& case_path, const std::filesystem::path& output_dir,
     });
     if (rank_of(comm) == 0 && summary.stop_request != 0)
       print_stop(summary, program, case_path, output_dir);
-    else if (rank_of(comm) == 0) {
-      std::cout << "done: " << summary.steps << " steps, " << summary.simulated_time_s
-                << " s simulated in " << summary.wall_time_s << " s wall on " << summary.ranks
-                << (summary.ranks == 1 ? " rank" : " ranks") << ", imbalance "
-                << summary.imbalance_final << ", " << summary.rebalances << " rebalances, "
-                << summary.particle_steps_per_second << " particle-steps/s, " << summary.list_builds
-                << " neighbour-list builds" << std::endl;
-      std::cout << std::setprecision(3) << "memory: " << summary.bytes_per_particle
-                << " B per particle (peak RSS " << summary.peak_resident_bytes / 1e9 << " GB on "
-                << summary.ranks << (summary.ranks == 1 ? " rank, " : " ranks, ")
-                << summary.resident_before_particles_bytes / 1e9
-                << " GB of it before the particles; engine arrays "
-                << summary.engine_bytes / std::max<double>(1, summary.particles_final)
-                << " B per particle)" << std::setprecision(6) << std::endl;
-      if (summary.has_discharge)
-        std::cout << "discharge: " << summary.discharged_mass_kg << " kg passed, steady rate "
-                  << summary.discharge_rate_kg_per_s << " kg/s; Beverloo (C "
-                  << grainflow::kBeverlooC << ", k " << grainflow::kBeverlooK << ", "
-                  << (summary.circular_orifice ? "circular orifice, D0 = "
-                                               : "square orifice of side s = ")
-                  << summary.beverloo_orifice_diameter_m << " m"
-                  << (summary.circular_orifice ? "" : ", W = (4/pi) C rho_b sqrt(g) (s - k d)^2.5")
-                  << "): " << summary.beverloo_rate_kg_per_s << " kg/s" << std::endl;
-      if (summary.has_filling)
-        std::cout << "filling: settled at t = " << summary.settled_time_s << " s, "
-                  << summary.filling_wall_time_s << " s wall"
-                  << (summary.restarted_from.empty() ? "" : " (restarted: filled before)")
-                  << "; discharge from t = " << summary.gate_open_time_s << " s, "
-                  << summary.discharge_wall_time_s << " s wall" << std::endl;
-    }
+    else if (rank_of(comm) == 0)
+      print_done(summary);
   });
   return code != grainflow::kExitSuccess ? code : stopped_code;
 }

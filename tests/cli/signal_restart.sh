@@ -29,7 +29,12 @@ if [[ $sig != WALL ]]; then
     sleep 0.05
   done
   (( rows > 5 )) || fail "the run did not start: $(cat "$out/part.log")"
-  mpirun_pid=$(pgrep -P "$launcher" -o) || mpirun_pid=$launcher
+  # The launcher is mpirun itself, or a subshell whose child it is.
+  mpirun_pid=$launcher
+  case $(ps -o comm= -p "$launcher") in
+    mpirun | mpiexec | orterun) ;;
+    *) mpirun_pid=$(pgrep -P "$launcher" -o) || fail "no mpirun under $launcher" ;;
+  esac
   if [[ $sig == TERM ]]; then
     rank=$(pgrep -P "$mpirun_pid" -n grainflow) || fail "no rank process under mpirun $mpirun_pid"
     kill -TERM "$rank"
