@@ -7,7 +7,9 @@ add_library(grainflow_engine
   cell_grid.cpp
   checkpoint.cpp
   checkpoint_compatibility.cpp
+  checkpoint_series.cpp
   checkpoint_writer.cpp
+  communicator.cpp
   contact_forces.cpp
   contact_history.cpp
   contact_model.cpp
@@ -23,6 +25,7 @@ add_library(grainflow_engine
   material.cpp
   memory_usage.cpp
   neighbor_list.cpp
+  output_file.cpp
   particle_generator.cpp
   particle_store.cpp
   progress_log.cpp
@@ -30,6 +33,7 @@ add_library(grainflow_engine
   run.cpp
   simulation.cpp
   stl_reader.cpp
+  stop_request.cpp
   wall_index.cpp
   walls.cpp
 )
