@@ -18,6 +18,7 @@
 
 #include "engine/case_fields.hpp"
 #include "engine/case_reader_materials.hpp"
+#include "engine/case_text_limits.hpp"
 #include "engine/cell_grid.hpp"
 #include "engine/errors.hpp"
 #include "engine/hopper_geometry.hpp"
@@ -496,10 +497,23 @@ toml::value parse_file(const std::filesystem::path& path, const std::string& fil
   if (!std::filesystem::is_regular_file(path, ec))
     throw InputError(file + ": cannot read the case file: " +
                      (std::filesystem::exists(path, ec) ? "not a regular file" : "no such file"));
+  const std::uintmax_t bytes = std::filesystem::file_size(path, ec);
+  if (!ec && bytes > kMaxCaseFileBytes)
+    throw InputError(file + ": expected a case file of at most " +
+                     std::to_string(kMaxCaseFileBytes) + " bytes, got " + std::to_string(bytes));
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(file + ": cannot open the case file");
+  // Read at most one byte past the bound: the file may grow between the size and the read.
+  std::string text(kMaxCaseFileBytes + 1, '\0');
+  in.read(text.data(), static_cast<std::streamsize>(text.size()));
+  text.resize(static_cast<std::size_t>(in.gcount()));
+  if (text.size() > kMaxCaseFileBytes)
+    throw InputError(file + ": expected a case file of at most " +
+                     std::to_string(kMaxCaseFileBytes) + " bytes");
+  check_case_text(text, file);
+  std::istringstream parsed(text);
   try {
-    return toml::parse(in, file);
+    return toml::parse(parsed, file);
   } catch (const toml::syntax_error& e) {
     throw InputError(file + ":" + std::to_string(e.location().line()) +
                      ": TOML syntax error: " + one_line_syntax_error(e.what()));

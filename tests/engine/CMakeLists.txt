@@ -39,3 +39,5 @@ target_compile_definitions(reference_lattice_test PRIVATE
   GRAINFLOW_TEST_DATA="${PROJECT_SOURCE_DIR}/tests/data" GRAINFLOW_PYTHON="${Python3_EXECUTABLE}")
 grainflow_unit_test(lammps_data_test SOURCES lammps_data_test.cpp)
 target_compile_definitions(lammps_data_test PRIVATE GRAINFLOW_TEST_DATA="${PROJECT_SOURCE_DIR}/tests/data")
+grainflow_unit_test(case_text_limits_test SOURCES case_text_limits_test.cpp)
+target_compile_definitions(case_text_limits_test PRIVATE GRAINFLOW_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
