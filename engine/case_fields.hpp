@@ -111,22 +111,70 @@ inline constexpr Range kAnyNumber{};
 inline constexpr Range kPositive{0, kInf, true, false};
 inline constexpr Range kNonNegative{0, kInf, false, false};
 
-inline std::string with_unit(const std::string& text, const char* unit) {
-  return *unit ? text + " (" + unit + ")" : text;
+inline std::string with_unit(const std::string& text, const std::string& unit) {
+  return unit.empty() ? text : text + " (" + unit + ")";
+}
+
+/// The integer `f` holds. toml11 saturates one beyond 64 bits without a word (it reads
+/// 99999999999999999999 as 2^63 - 1), so a value at either end of the range is read again
+/// from the file's text and refused, as `want`, if the text does not fit.
+inline std::int64_t exact_integer(const Field& f, const std::string& want) {
+  const std::int64_t i = f.value.as_integer();
+  if (i != kMaxInt64 && i != std::numeric_limits<std::int64_t>::min()) return i;
+  const toml::source_location where = f.value.location();
+  const std::string& line = where.line_str();
+  const std::size_t first = std::min<std::size_t>(where.column() - 1, line.size());
+  std::string digits = line.substr(first, where.region());
+  std::erase(digits, '_');
+  const std::string token = digits;
+  if (!digits.empty() && digits.front() == '+') digits.erase(0, 1);
+  int base = 10;
+  if (digits.size() > 2 && digits[0] == '0' &&
+      (digits[1] == 'x' || digits[1] == 'o' || digits[1] == 'b')) {
+    base = digits[1] == 'x' ? 16 : digits[1] == 'o' ? 8 : 2;
+    digits.erase(0, 2);
+  }
+  std::int64_t exact = 0;
+  const auto [end, error] =
+      std::from_chars(digits.data(), digits.data() + digits.size(), exact, base);
+  if (error == std::errc::result_out_of_range)
+    f.expected(want, token + " (beyond the 64-bit integer range)");
+  return i;
 }
 
 /// A finite float or integer (integers are accepted wherever floats are expected).
 struct Number {
   Range range;
-  const char* unit = "";
+  std::string unit{};
 
   std::string expected() const { return with_unit("a number" + range.text(), unit); }
-  double read(const Field& f) const {
-    if (!f.value.is_floating() && !f.value.is_integer()) f.expected(expected(), type_name(f.value));
+  double read(const Field& f) const { return read_as(f, expected()); }
+  /// Reads as read() does; a refusal says `want`.
+  double read_as(const Field& f, const std::string& want) const {
+    if (!f.value.is_floating() && !f.value.is_integer()) f.expected(want, type_name(f.value));
     const double x =
-        f.value.is_integer() ? static_cast<double>(f.value.as_integer()) : f.value.as_floating();
-    if (!std::isfinite(x) || !range.contains(x)) f.expected(expected(), num(x));
+        f.value.is_integer() ? static_cast<double>(exact_integer(f, want)) : f.value.as_floating();
+    if (!std::isfinite(x) || !range.contains(x)) f.expected(want, num(x));
     return x;
+  }
+};
+
+/// Steps a run may take: the engine counts them in 64 bits and turns every time of the case
+/// into a step count, which this keeps exact and far from overflow.
+inline constexpr double kMaxSteps = 1e12;
+
+/// Simulated seconds, > 0 (>= 0 with `allow_zero`) and at most kMaxSteps steps of time.step.
+struct Duration {
+  double time_step_s;
+  bool allow_zero = false;
+
+  double max_s() const { return kMaxSteps * time_step_s; }
+  std::string expected() const {
+    return std::string("a number in ") + (allow_zero ? "[" : "(") + "0, " + approx(max_s()) +
+           "] (s, at most " + num(kMaxSteps) + " steps of time.step = " + num(time_step_s) + " s)";
+  }
+  double read(const Field& f) const {
+    return Number{{0, max_s(), !allow_zero, false}, ""}.read_as(f, expected());
   }
 };
 
@@ -141,7 +189,7 @@ struct Integer {
   }
   std::int64_t read(const Field& f) const {
     if (!f.value.is_integer()) f.expected(expected(), type_name(f.value));
-    const std::int64_t i = f.value.as_integer();
+    const std::int64_t i = exact_integer(f, expected());
     if (i < lo || i > hi) f.expected(expected(), std::to_string(i));
     return i;
   }
@@ -184,7 +232,7 @@ inline void require_array(const Field& f, const std::string& want, std::size_t m
 /// A 3-vector written as [x, y, z].
 struct Point {
   Range range;
-  const char* unit = "";
+  std::string unit{};
 
   std::string expected() const { return with_unit("an array of 3 numbers [x, y, z]", unit); }
   Vec3 read(const Field& f) const {
@@ -197,7 +245,7 @@ struct Point {
 
 /// At least three points [[x, y, z], ...]: the vertices of a polygon.
 struct PointList {
-  const char* unit = "";
+  std::string unit{};
 
   std::string expected() const {
     return with_unit("an array of at least 3 points [[x, y, z], ...]", unit);
@@ -228,7 +276,7 @@ struct AxisCounts {
       const toml::value& v = f.value.as_array().at(a);
       const std::string along = std::string(" along ") + kAxisNames[a];
       if (!v.is_integer()) f.expected(expected(), type_name(v) + along);
-      counts[a] = v.as_integer();
+      counts[a] = exact_integer(Field{v, f.key, f.file}, expected());
       if (counts[a] < lo) f.expected(expected(), std::to_string(counts[a]) + along);
     }
     return counts;

@@ -41,7 +41,7 @@ void read_time(const TableReader& t, CaseConfig& c, bool filling) {
     t.field("end").fail(
         "not used with a [filling] table: the run ends filling.discharge_time after the gate "
         "opens; remove time.end");
-  c.end_time_s = filling ? kInf : t.get("end", Number{kPositive, "s"});
+  c.end_time_s = filling ? kInf : t.get("end", Duration{c.time_step_s});
   c.integrator = t.get("integrator", Text{{"gear5", "velocity_verlet"}}) == "gear5"
                      ? IntegratorKind::kGear5
                      : IntegratorKind::kVelocityVerlet;
@@ -49,10 +49,6 @@ void read_time(const TableReader& t, CaseConfig& c, bool filling) {
   if (filling) return;
   if (c.time_step_s > c.end_time_s)
     t.field("step").expected("a step <= time.end = " + num(c.end_time_s), num(c.time_step_s));
-  // The step counter is a 64-bit integer; far below its range, a run would never end anyway.
-  constexpr double kMaxSteps = 1e12;
-  if (c.end_time_s / c.time_step_s > kMaxSteps)
-    t.field("end").expected("at most " + num(kMaxSteps) + " steps of time.step", num(c.end_time_s));
 }
 
 // The keys of the lattice source, which the other sources replace.
@@ -120,7 +116,9 @@ void read_lattice(const TableReader& t, const CaseConfig& c, ParticleSourceConfi
 
 ParticleSourceConfig read_particles(const TableReader& t, const CaseConfig& c) {
   ParticleSourceConfig p;
-  p.count = t.get("count", Integer{1});
+  // The contact grid indexes a rank's particles in 32 bits.
+  constexpr std::int64_t kMaxParticles = std::numeric_limits<std::int32_t>::max();
+  p.count = t.get("count", Integer{1, kMaxParticles});
   p.diameter_min_m = t.get("diameter_min", Number{kPositive, "m"});
   p.diameter_max_m = t.get("diameter_max", Number{kPositive, "m"});
   if (p.diameter_max_m < p.diameter_min_m)
@@ -142,6 +140,38 @@ ParticleSourceConfig read_particles(const TableReader& t, const CaseConfig& c) {
   }
   p.layers = static_cast<int>(t.get("layers", Integer{1, std::numeric_limits<int>::max()}));
   return p;
+}
+
+// The contact grid is sized for the largest particle made, whose radius is at least
+// diameter_min / 2, so its cells are at least that particle's contact cell wide.
+void check_domain_cells(const TableReader& domain, const CaseConfig& c) {
+  const double cell_m = contact_cell_size_m(0.5 * c.particles.diameter_min_m);
+  std::array<double, 3> cells{};
+  double total = 1;
+  for (std::size_t a = 0; a < 3; ++a) {
+    cells[a] = std::max(1.0, std::floor((c.domain_max[a] - c.domain_min[a]) / cell_m));
+    total *= cells[a];
+  }
+  if (total > kMaxGridCells)
+    domain.field("max").expected(
+        "a domain of at most " + num(kMaxGridCells) +
+            " contact cells of 1.0005 * particles.diameter_min = " + approx(cell_m) +
+            " m (the contact grid counts its cells in 32 bits)",
+        approx(cells[0]) + " x " + approx(cells[1]) + " x " + approx(cells[2]) + " cells");
+  // Far from the origin a double no longer resolves a particle's steps (a lattice spacing
+  // added to 1e17 leaves it unchanged): a billion cells out, it still resolves 1e-6 of a cell.
+  constexpr double kMaxCellsFromOrigin = 1e9;
+  const double reach_m = kMaxCellsFromOrigin * cell_m;
+  for (const char* key : {"min", "max"})
+    for (std::size_t a = 0; a < 3; ++a) {
+      const double x = (std::string(key) == "min" ? c.domain_min : c.domain_max)[a];
+      if (std::abs(x) > reach_m)
+        domain.field(key).expected(
+            "coordinates within " + num(kMaxCellsFromOrigin) + " contact cells (" +
+                approx(reach_m) +
+                " m) of the origin, where positions still resolve to 1e-6 of a cell",
+            std::string(kAxisNames[a]) + " = " + num(x));
+    }
 }
 
 // Face k of a box: axis k / 2, on the low side for even k. Vertices go counter-clockwise seen
@@ -375,25 +405,25 @@ DischargeConfig read_discharge(const TableReader& t, const CaseConfig& c) {
     d.orifice_size_m = t.get("orifice_side", Number{kPositive, "m"});
   }
   d.interval_s =
-      t.get_optional("interval", Number{kPositive, "s"}).value_or(c.output.diagnostics_interval_s);
+      t.get_optional("interval", Duration{c.time_step_s}).value_or(c.output.diagnostics_interval_s);
   d.packing_fraction =
       t.get_optional("packing_fraction", Number{{0, 1, true, true}}).value_or(d.packing_fraction);
   return d;
 }
 
 /// The [filling] table; the gate is checked against the walls once they are read.
-FillingConfig read_filling(const TableReader& t) {
+FillingConfig read_filling(const TableReader& t, double time_step_s) {
   FillingConfig f;
   f.settled_kinetic_energy_j = t.get("settled_kinetic_energy", Number{kPositive, "J"});
-  f.check_interval_s = t.get_optional("check_interval", Number{kPositive, "s"}).value_or(0.01);
-  f.max_time_s = t.get("max_time", Number{kPositive, "s"});
+  f.check_interval_s = t.get_optional("check_interval", Duration{time_step_s}).value_or(0.01);
+  f.max_time_s = t.get("max_time", Duration{time_step_s});
   if (f.check_interval_s > f.max_time_s)
     t.field("check_interval")
         .expected("an interval <= filling.max_time = " + num(f.max_time_s) + " s",
                   num(f.check_interval_s));
   f.gate = t.get("gate", Text{});
-  f.open_delay_s = t.get_optional("open_delay", Number{kNonNegative, "s"}).value_or(0.0);
-  f.discharge_time_s = t.get("discharge_time", Number{kPositive, "s"});
+  f.open_delay_s = t.get_optional("open_delay", Duration{time_step_s, true}).value_or(0.0);
+  f.discharge_time_s = t.get("discharge_time", Duration{time_step_s});
   return f;
 }
 
@@ -417,7 +447,7 @@ void check_gate(const TableReader& t, const CaseConfig& c) {
 
 /// The [insitu] table. Built-in pipelines are names; anything ending in .py is a user script,
 /// found relative to the case file like an STL mesh.
-InsituConfig read_insitu(const TableReader& t) {
+InsituConfig read_insitu(const TableReader& t, double time_step_s) {
   const std::vector<std::string> builtin = {"layers", "decomposition", "extracts"};
   InsituConfig in;
   if (!t.find("pipelines")) t.get("pipelines", Text{});  // reports the missing key
@@ -439,13 +469,13 @@ InsituConfig read_insitu(const TableReader& t) {
       item.fail('"' + name + "\" is listed twice");
     in.pipelines.push_back(name);
   }
-  in.interval_s = t.get_optional("interval", Number{kPositive, "s"});
+  in.interval_s = t.get_optional("interval", Duration{time_step_s});
   in.interval_steps = t.get_optional("interval_steps", Integer{1});
   if (in.interval_s && in.interval_steps)
     t.field("interval_steps")
         .fail("give either insitu.interval (simulated seconds) or insitu.interval_steps, not both");
   if (!in.interval_s && !in.interval_steps)
-    t.get("interval", Number{kPositive, "s"});  // reports the missing cadence
+    t.get("interval", Duration{time_step_s});  // reports the missing cadence
   if (t.find("image_size")) {
     const Field sf = t.field("image_size");
     require_array(sf, "an array of 2 integers [width, height] >= 16 (pixels)", 2, 2);
@@ -598,14 +628,15 @@ CaseConfig read_case_file(const std::filesystem::path& path) {
                               "region_min", "region_max", "lattice_spacing", "jitter",
                               "initial_velocity", "initial_angular_velocity", "seed", "layers"}),
       c);
+  check_domain_cells(domain, c);
   const TableReader output =
       top.table("output", {"progress_interval", "diagnostics_interval", "checkpoint_interval"});
-  c.output.progress_interval_s = output.get("progress_interval", Number{kPositive, "s"});
+  c.output.progress_interval_s = output.get("progress_interval", Duration{c.time_step_s});
   c.output.diagnostics_interval_s =
-      output.get_optional("diagnostics_interval", Number{kPositive, "s"})
+      output.get_optional("diagnostics_interval", Duration{c.time_step_s})
           .value_or(c.output.progress_interval_s);
   c.output.checkpoint_interval_s =
-      output.get_optional("checkpoint_interval", Number{kPositive, "s"});
+      output.get_optional("checkpoint_interval", Duration{c.time_step_s});
   if (const auto decomposition =
           top.optional_table("decomposition", {"mode", "axis", "grid", "threshold_percent",
                                                "check_interval_steps", "cost", "reproducible"}))
@@ -618,10 +649,10 @@ CaseConfig read_case_file(const std::filesystem::path& path) {
     c.discharge = read_discharge(*discharge, c);
   if (const auto insitu =
           top.optional_table("insitu", {"pipelines", "interval", "interval_steps", "image_size"}))
-    c.insitu = read_insitu(*insitu);
+    c.insitu = read_insitu(*insitu, c.time_step_s);
   c.walls = read_walls(top);
   if (filling) {
-    c.filling = read_filling(*filling);
+    c.filling = read_filling(*filling, c.time_step_s);
     check_gate(*filling, c);
     c.end_time_s = c.filling->max_time_s + c.filling->open_delay_s + c.filling->discharge_time_s;
   }

@@ -13,7 +13,7 @@ CellGrid::CellGrid(const Vec3& lo, const Vec3& hi, double min_cell_size_m) : lo_
     cell_size_[k] = extent[k] / dims_[k];
     inv_cell_size_[k] = 1.0 / cell_size_[k];
   }
-  if (static_cast<double>(dims_[0]) * dims_[1] * dims_[2] >= 4.0e9)
+  if (static_cast<double>(dims_[0]) * dims_[1] * dims_[2] > kMaxGridCells)
     throw std::length_error("cell grid too large for 32-bit cell indices");
   for (int dz = -1; dz <= 1; ++dz)
     for (int dy = -1; dy <= 1; ++dy)

@@ -16,6 +16,10 @@ inline double contact_cell_size_m(double max_radius_m) {
   return 2.001 * max_radius_m;
 }
 
+/// The most cells a grid may have: cell indices are 32-bit and per-axis counts ints. The case
+/// reader refuses a domain that would need more (domain.max).
+inline constexpr double kMaxGridCells = 2147483647.0;
+
 /// Cells at least `min_cell_size` wide (the largest diameter plus any Verlet skin), so that
 /// every contact is between particles of the same or adjacent cells. Binning costs O(points),
 /// not O(cells): a hopper's box has far more cells than particles.

@@ -550,7 +550,7 @@ const BadInput kBadInputs[] = {
     {"missing_wall_key", "name = \"floor\"\n", "", "walls[0].name", "[[walls]]",
      "missing required key"},
     {"wrong_type", "count = 3000", "count = \"many\"", "particles.count",
-     "count =", "expected an integer >= 1, got a string"},
+     "count =", "expected an integer in [1, 2147483647], got a string"},
     {"float_for_integer", "seed = 7", "seed = 7.0", "particles.seed",
      "seed =", "expected an integer >= 0, got a float"},
     {"bool_for_number", "friction = 0.4", "friction = true", "materials.particle.friction",
@@ -599,7 +599,8 @@ const BadInput kBadInputs[] = {
     {"negative_friction", "friction = 0.3", "friction = -0.3", "materials.wall.friction",
      "friction = -0.3", ">= 0, got -0.3"},
     // Particles.
-    {"zero_count", "count = 3000", "count = 0", "particles.count", "count =", ">= 1, got 0"},
+    {"zero_count", "count = 3000", "count = 0", "particles.count",
+     "count =", "in [1, 2147483647], got 0"},
     {"negative_diameter", "diameter_min = 1.95e-3", "diameter_min = -1.95e-3",
      "particles.diameter_min", "diameter_min", "expected a number > 0 (m), got -0.00195"},
     {"diameters_swapped", "diameter_max = 2.35e-3", "diameter_max = 1.5e-3",
@@ -618,9 +619,10 @@ const BadInput kBadInputs[] = {
     {"negative_seed", "seed = 7", "seed = -7", "particles.seed", "seed", ">= 0, got -7"},
     // Output.
     {"zero_progress_interval", "progress_interval = 0.05", "progress_interval = 0",
-     "output.progress_interval", "progress_interval", "> 0 (s)"},
+     "output.progress_interval", "progress_interval", "in (0, 2e+07] (s, at most 1e+12 steps"},
     {"negative_diagnostics_interval", "diagnostics_interval = 0.01", "diagnostics_interval = -0.01",
-     "output.diagnostics_interval", "diagnostics_interval", "expected a number > 0 (s), got -0.01"},
+     "output.diagnostics_interval", "diagnostics_interval",
+     "expected a number in (0, 2e+07] (s, at most 1e+12 steps of time.step = 2e-05 s), got -0.01"},
     // Discharge.
     {"discharge_missing_plane", "plane_z = 0.1\n", "", "discharge.plane_z", "[discharge]",
      "missing required key, expected a number in (-0.001, 0.3) (m); the table discharge begins "
@@ -636,7 +638,8 @@ const BadInput kBadInputs[] = {
     {"discharge_zero_orifice", "orifice_side = 0.04", "orifice_side = 0", "discharge.orifice_side",
      "orifice_side", "expected a number > 0 (m), got 0"},
     {"discharge_negative_interval", "interval = 0.005", "interval = -0.005", "discharge.interval",
-     "interval = -0.005", "expected a number > 0 (s), got -0.005"},
+     "interval = -0.005",
+     "expected a number in (0, 2e+07] (s, at most 1e+12 steps of time.step = 2e-05 s), got -0.005"},
     {"discharge_packing_fraction_one", "packing_fraction = 0.62", "packing_fraction = 1",
      "discharge.packing_fraction", "packing_fraction", "expected a number in (0, 1), got 1"},
     {"discharge_packing_fraction_zero", "packing_fraction = 0.62", "packing_fraction = 0",
