@@ -1,5 +1,6 @@
 #include "engine/lammps_data.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <optional>
@@ -86,7 +87,10 @@ class DataReader {
 
   std::vector<ParticleSpec> read_atoms(long long count) {
     std::vector<ParticleSpec> out;
-    out.reserve(static_cast<std::size_t>(count));
+    // The header's count is only a claim until the atoms are there: reserve no more than a
+    // plausible file holds, or "99999999999999 atoms" exhausts memory before line 1 is read.
+    constexpr long long kReserveAtMost = 1 << 20;
+    out.reserve(static_cast<std::size_t>(std::min(count, kReserveAtMost)));
     std::unordered_set<std::uint64_t> ids;
     std::string raw;
     while (std::ssize(out) < count && next(raw)) {
