@@ -18,6 +18,7 @@ add_library(grainflow_engine
   exchange.cpp
   filling.cpp
   hopper_geometry.cpp
+  initial_overlap.cpp
   integrator.cpp
   lammps_data.cpp
   load_balance.cpp

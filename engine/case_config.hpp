@@ -55,6 +55,8 @@ enum class ParticleSource { kLattice, kFile, kReferenceHopper };
 struct ParticleSourceConfig {
   ParticleSource source = ParticleSource::kLattice;
   std::string data_file;  ///< resolved path, for ParticleSource::kFile
+  /// A file's deepest overlap allowed, as a fraction of the pair's smaller radius.
+  double max_initial_overlap = 0.05;
   std::int64_t count = 0;
   double diameter_min_m = 0;
   double diameter_max_m = 0;

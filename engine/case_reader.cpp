@@ -78,6 +78,9 @@ void read_particle_file(const TableReader& t, ParticleSourceConfig& p) {
   const std::string file = t.get("file", Text{});
   p.data_file =
       (std::filesystem::path(t.field("file").file).parent_path() / file).lexically_normal();
+  p.max_initial_overlap =
+      t.get_optional("max_initial_overlap", Number{{0, 1, false, false}, "of the smaller radius"})
+          .value_or(p.max_initial_overlap);
 }
 
 // gen_init.py draws its own diameters; the case states them so the time step is checked.
@@ -129,6 +132,9 @@ ParticleSourceConfig read_particles(const TableReader& t, const CaseConfig& c) {
       t.get_optional("source", Text{{"lattice", "file", "reference_hopper"}}).value_or("lattice");
   if (source != "file" && t.find("file"))
     t.field("file").fail("expected particles.source = \"file\" with a particles.file");
+  if (source != "file" && t.find("max_initial_overlap"))
+    t.field("max_initial_overlap")
+        .fail("applies to particles.source = \"file\" only (generated particles never overlap)");
   if (source == "file") {
     p.source = ParticleSource::kFile;
     read_particle_file(t, p);
@@ -624,9 +630,10 @@ CaseConfig read_case_file(const std::filesystem::path& path) {
   read_materials(top, c);
 
   c.particles = read_particles(
-      top.table("particles", {"count", "diameter_min", "diameter_max", "source", "file",
-                              "region_min", "region_max", "lattice_spacing", "jitter",
-                              "initial_velocity", "initial_angular_velocity", "seed", "layers"}),
+      top.table("particles",
+                {"count", "diameter_min", "diameter_max", "source", "file", "region_min",
+                 "region_max", "lattice_spacing", "jitter", "initial_velocity",
+                 "initial_angular_velocity", "seed", "layers", "max_initial_overlap"}),
       c);
   check_domain_cells(domain, c);
   const TableReader output =

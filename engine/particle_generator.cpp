@@ -1,17 +1,34 @@
 #include "engine/particle_generator.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstdio>
+#include <optional>
 #include <random>
 #include <string>
 
 #include "engine/errors.hpp"
+#include "engine/initial_overlap.hpp"
 #include "engine/lammps_data.hpp"
 #include "engine/reference_lattice.hpp"
 
 namespace grainflow {
 
 namespace {
+std::string percent(double fraction) {
+  std::array<char, 32> buf{};
+  std::snprintf(buf.data(), buf.size(), "%.3g %%", 100 * fraction);
+  return buf.data();
+}
+
+std::string describe(const Overlap& o) {
+  std::array<char, 64> depth{};
+  std::snprintf(depth.data(), depth.size(), "%.4g m", o.depth_m);
+  return "atoms " + std::to_string(o.id_a) + " and " + std::to_string(o.id_b) + " overlap by " +
+         depth.data() + ", " + percent(o.fraction()) + " of the smaller radius";
+}
+
 // Sites keep this far from the region's faces, so no jittered sphere sticks out of it.
 double lattice_margin(const ParticleSourceConfig& s) {
   return 0.5 * s.diameter_max_m + s.jitter_m;
@@ -97,8 +114,22 @@ void check_file_particles(const CaseConfig& config, const std::vector<ParticleSp
                        std::to_string(p.id) + " of " + file + " has density " +
                        std::to_string(p.density_kg_m3));
   }
+  const std::optional<Overlap> deepest = deepest_overlap(particles);
+  if (deepest && deepest->fraction() > s.max_initial_overlap)
+    throw InputError(config.source_path + ": particles.max_initial_overlap: " + describe(*deepest) +
+                     " in " + file + "; expected at most " + percent(s.max_initial_overlap) +
+                     " (move them apart, or raise particles.max_initial_overlap)");
 }
 }  // namespace
+
+std::string initial_overlap_note(const CaseConfig& config) {
+  const ParticleSourceConfig& s = config.particles;
+  if (s.source != ParticleSource::kFile) return "";
+  const std::optional<Overlap> deepest = deepest_overlap(read_lammps_data(s.data_file));
+  if (!deepest) return s.data_file + ": no two atoms overlap";
+  return s.data_file + ": deepest overlap: " + describe(*deepest) +
+         ", within particles.max_initial_overlap = " + percent(s.max_initial_overlap);
+}
 
 std::vector<ParticleSpec> generate_particles(const CaseConfig& config) {
   std::vector<ParticleSpec> particles;

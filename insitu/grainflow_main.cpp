@@ -16,6 +16,7 @@
 #include "engine/discharge.hpp"
 #include "engine/errors.hpp"
 #include "engine/material.hpp"
+#include "engine/particle_generator.hpp"
 #include "engine/run.hpp"
 #ifdef GRAINFLOW_HAVE_INSITU
 #include "insitu/catalyst_adaptor.hpp"
@@ -66,9 +67,11 @@ int check(const std::string& case_path, int ranks, MPI_Comm comm) {
     const grainflow::CaseConfig config = grainflow::read_case_file(case_path);
     if (ranks == 0) ranks = grainflow::default_check_ranks(config, comm);
     grainflow::check_case(config, ranks);
+    const std::string overlap = grainflow::initial_overlap_note(config);
     if (rank_of(comm) == 0)
-      std::cout << grainflow::describe_pairs(config) << case_path << ": ok for " << ranks
-                << (ranks == 1 ? " rank" : " ranks") << std::endl;
+      std::cout << grainflow::describe_pairs(config) << (overlap.empty() ? "" : overlap + "\n")
+                << case_path << ": ok for " << ranks << (ranks == 1 ? " rank" : " ranks")
+                << std::endl;
   });
 }
 

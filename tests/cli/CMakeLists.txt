@@ -36,6 +36,15 @@ add_test(NAME cli_check_prints_pair_parameters
           -P ${check_driver})
 set_tests_properties(cli_check_prints_pair_parameters PROPERTIES LABELS unit TIMEOUT 60)
 
+# Spheres of a particle file that overlap within particles.max_initial_overlap are accepted, and
+# `grainflow check` names the deepest pair: 2 mm spheres 1.99 mm apart overlap by 1 % of 1 mm.
+add_test(NAME cli_check_prints_deepest_overlap
+  COMMAND ${CMAKE_COMMAND} -DGRAINFLOW=$<TARGET_FILE:grainflow> -DMODE=prints
+          -DCASE=${PROJECT_SOURCE_DIR}/tests/data/run_cases/particles_overlap_within_bound.toml
+          "-DEXPECT=overlap_1_percent.data: deepest overlap: atoms 1 and 2 overlap by 1e-05 m, 1 % of the smaller radius, within particles.max_initial_overlap = 5 %"
+          -P ${check_driver})
+set_tests_properties(cli_check_prints_deepest_overlap PROPERTIES LABELS unit TIMEOUT 60)
+
 # `grainflow run` end to end: summary.json, a run that fails, and the command line itself.
 set(run_driver ${CMAKE_CURRENT_SOURCE_DIR}/run_case.cmake)
 set(run_cases ${PROJECT_SOURCE_DIR}/tests/data/run_cases)
