@@ -117,7 +117,7 @@ void check_file_particles(const CaseConfig& config, const std::vector<ParticleSp
   const std::optional<Overlap> deepest = deepest_overlap(particles);
   if (deepest && deepest->fraction() > s.max_initial_overlap)
     throw InputError(config.source_path + ": particles.max_initial_overlap: " + describe(*deepest) +
-                     " in " + file + "; expected at most " + percent(s.max_initial_overlap) +
+                     ", in " + file + "; expected at most " + percent(s.max_initial_overlap) +
                      " (move them apart, or raise particles.max_initial_overlap)");
 }
 }  // namespace
