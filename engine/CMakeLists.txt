@@ -4,6 +4,7 @@ find_package(toml11 REQUIRED)
 add_library(grainflow_engine
   case_reader.cpp
   case_reader_materials.cpp
+  case_text_limits.cpp
   cell_grid.cpp
   checkpoint.cpp
   checkpoint_compatibility.cpp
@@ -19,6 +20,7 @@ add_library(grainflow_engine
   exchange.cpp
   filling.cpp
   hopper_geometry.cpp
+  initial_overlap.cpp
   integrator.cpp
   lammps_data.cpp
   load_balance.cpp
