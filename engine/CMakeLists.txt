@@ -4,10 +4,13 @@ find_package(toml11 REQUIRED)
 add_library(grainflow_engine
   case_reader.cpp
   case_reader_materials.cpp
+  case_text_limits.cpp
   cell_grid.cpp
   checkpoint.cpp
   checkpoint_compatibility.cpp
+  checkpoint_series.cpp
   checkpoint_writer.cpp
+  communicator.cpp
   contact_forces.cpp
   contact_history.cpp
   contact_model.cpp
@@ -17,12 +20,14 @@ add_library(grainflow_engine
   exchange.cpp
   filling.cpp
   hopper_geometry.cpp
+  initial_overlap.cpp
   integrator.cpp
   lammps_data.cpp
   load_balance.cpp
   material.cpp
   memory_usage.cpp
   neighbor_list.cpp
+  output_file.cpp
   particle_generator.cpp
   particle_store.cpp
   progress_log.cpp
@@ -30,6 +35,7 @@ add_library(grainflow_engine
   run.cpp
   simulation.cpp
   stl_reader.cpp
+  stop_request.cpp
   wall_index.cpp
   walls.cpp
 )

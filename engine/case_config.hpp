@@ -55,6 +55,8 @@ enum class ParticleSource { kLattice, kFile, kReferenceHopper };
 struct ParticleSourceConfig {
   ParticleSource source = ParticleSource::kLattice;
   std::string data_file;  ///< resolved path, for ParticleSource::kFile
+  /// A file's deepest overlap allowed, as a fraction of the pair's smaller radius.
+  double max_initial_overlap = 0.05;
   std::int64_t count = 0;
   double diameter_min_m = 0;
   double diameter_max_m = 0;
@@ -84,6 +86,9 @@ struct OutputConfig {
   double progress_interval_s = 0;               ///< simulated seconds between progress lines
   double diagnostics_interval_s = 0;            ///< simulated seconds between diagnostics.csv rows
   std::optional<double> checkpoint_interval_s;  ///< simulated s between checkpoint.h5 writes
+  /// Keep the newest K checkpoints, numbered by step (checkpoint-STEP.h5); absent: one file,
+  /// checkpoint.h5, rewritten.
+  std::optional<int> checkpoint_keep;
 };
 
 /// Static planes, or planes moved when the measured load is out of balance.

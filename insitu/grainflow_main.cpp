@@ -16,7 +16,9 @@
 #include "engine/discharge.hpp"
 #include "engine/errors.hpp"
 #include "engine/material.hpp"
+#include "engine/particle_generator.hpp"
 #include "engine/run.hpp"
+#include "engine/stop_request.hpp"
 #ifdef GRAINFLOW_HAVE_INSITU
 #include "insitu/catalyst_adaptor.hpp"
 #endif
@@ -26,39 +28,23 @@ namespace {
 using grainflow::rank_of;
 
 // Runs `body` and maps its failure to the exit code every rank returns. A failure on one rank
-// reaches the others through an all-reduce, so no rank waits forever; the lowest failing rank
-// prints its message, so that an error every rank meets (a bad case file) is printed once.
+// reaches the others through the comm layer's first-failure agreement, so no rank waits
+// forever; the first failure is printed once (by rank 0), so that an error every rank meets (a
+// bad case file) is printed once too.
 template <class F>
 int guarded(MPI_Comm comm, F&& body) {
+  namespace comm_layer = grainflow::comm;
   // Its own communicator, so that the reductions below can never pair with a collective that
   // another rank is still inside.
   MPI_Comm guard = MPI_COMM_NULL;
   MPI_Comm_dup(comm, &guard);
-  int code = grainflow::kExitSuccess;
-  std::string message;
-  bool peer = false;  // failed only because another rank did, which reports why
-  try {
-    body();
-  } catch (const grainflow::PeerFailure&) {
-    code = grainflow::kExitRunFailure;
-    peer = true;
-  } catch (const grainflow::InputError& e) {
-    message = std::string("grainflow: error: ") + e.what();
-    code = grainflow::kExitBadInput;
-  } catch (const std::exception& e) {
-    message = std::string("grainflow: run failed: ") + e.what();
-    code = grainflow::kExitRunFailure;
-  }
-  int size = 1;
-  MPI_Comm_size(guard, &size);
-  int worst = code;
-  const int mine = code != grainflow::kExitSuccess && !peer ? rank_of(guard) : size;
-  int first_failing = size;
-  MPI_Allreduce(&code, &worst, 1, MPI_INT, MPI_MAX, guard);
-  MPI_Allreduce(&mine, &first_failing, 1, MPI_INT, MPI_MIN, guard);
-  if (first_failing == rank_of(guard)) std::cerr << message << std::endl;
+  const comm_layer::Failure first = comm_layer::first_failure(comm_layer::attempt(body), guard);
+  if (first.failed() && rank_of(guard) == 0)
+    std::cerr << (first.exit_code == grainflow::kExitBadInput ? "grainflow: error: "
+                                                              : "grainflow: run failed: ")
+              << first.message << std::endl;
   MPI_Comm_free(&guard);
-  return worst;
+  return first.exit_code;
 }
 
 int check(const std::string& case_path, int ranks, MPI_Comm comm) {
@@ -66,15 +52,58 @@ int check(const std::string& case_path, int ranks, MPI_Comm comm) {
     const grainflow::CaseConfig config = grainflow::read_case_file(case_path);
     if (ranks == 0) ranks = grainflow::default_check_ranks(config, comm);
     grainflow::check_case(config, ranks);
+    const std::string overlap = grainflow::initial_overlap_note(config);
     if (rank_of(comm) == 0)
-      std::cout << grainflow::describe_pairs(config) << case_path << ": ok for " << ranks
-                << (ranks == 1 ? " rank" : " ranks") << std::endl;
+      std::cout << grainflow::describe_pairs(config) << (overlap.empty() ? "" : overlap + "\n")
+                << case_path << ": ok for " << ranks << (ranks == 1 ? " rank" : " ranks")
+                << std::endl;
   });
 }
 
+// The closing lines of a run that reached its end.
+void print_done(const grainflow::RunSummary& s) {
+  std::cout << "done: " << s.steps << " steps, " << s.simulated_time_s << " s simulated in "
+            << s.wall_time_s << " s wall on " << s.ranks << (s.ranks == 1 ? " rank" : " ranks")
+            << ", imbalance " << s.imbalance_final << ", " << s.rebalances << " rebalances, "
+            << s.particle_steps_per_second << " particle-steps/s, " << s.list_builds
+            << " neighbour-list builds" << std::endl;
+  std::cout << std::setprecision(3) << "memory: " << s.bytes_per_particle
+            << " B per particle (peak RSS " << s.peak_resident_bytes / 1e9 << " GB on " << s.ranks
+            << (s.ranks == 1 ? " rank, " : " ranks, ") << s.resident_before_particles_bytes / 1e9
+            << " GB of it before the particles; engine arrays "
+            << s.engine_bytes / std::max<double>(1, s.particles_final) << " B per particle)"
+            << std::setprecision(6) << std::endl;
+  if (s.has_discharge)
+    std::cout << "discharge: " << s.discharged_mass_kg << " kg passed, steady rate "
+              << s.discharge_rate_kg_per_s << " kg/s; Beverloo (C " << grainflow::kBeverlooC
+              << ", k " << grainflow::kBeverlooK << ", "
+              << (s.circular_orifice ? "circular orifice, D0 = " : "square orifice of side s = ")
+              << s.beverloo_orifice_diameter_m << " m"
+              << (s.circular_orifice ? "" : ", W = (4/pi) C rho_b sqrt(g) (s - k d)^2.5")
+              << "): " << s.beverloo_rate_kg_per_s << " kg/s" << std::endl;
+  if (s.has_filling)
+    std::cout << "filling: settled at t = " << s.settled_time_s << " s, " << s.filling_wall_time_s
+              << " s wall" << (s.restarted_from.empty() ? "" : " (restarted: filled before)")
+              << "; discharge from t = " << s.gate_open_time_s << " s, " << s.discharge_wall_time_s
+              << " s wall" << std::endl;
+}
+
+// The one line a stopped run ends with: why, the checkpoint, and the command that continues it.
+void print_stop(const grainflow::RunSummary& s, const std::string& program,
+                const std::string& case_path, const std::filesystem::path& output_dir) {
+  std::cout << "grainflow: stopped by " << grainflow::stop_reason(s.stop_request) << " at step "
+            << s.steps << " (t = " << s.simulated_time_s << " s); checkpoint " << s.stop_checkpoint
+            << "; continue with: "
+            << (s.ranks > 1 ? "mpirun -np " + std::to_string(s.ranks) + " " : std::string())
+            << program << " run " << case_path << " --output " << output_dir.string()
+            << " --restart " << s.stop_checkpoint << std::endl;
+}
+
 int run(const std::string& case_path, const std::filesystem::path& output_dir,
-        const std::optional<std::filesystem::path>& restart, MPI_Comm comm) {
-  return guarded(comm, [&] {
+        const std::optional<std::filesystem::path>& restart, const std::string& program,
+        MPI_Comm comm) {
+  int stopped_code = grainflow::kExitSuccess;
+  const int code = guarded(comm, [&] {
     const grainflow::CaseConfig config = grainflow::read_case_file(case_path);
     // Rank 0 creates the directory; every rank learns whether it could, so all stop together.
     std::string failure;
@@ -83,9 +112,7 @@ int run(const std::string& case_path, const std::filesystem::path& output_dir,
       std::filesystem::create_directories(output_dir, ec);
       if (ec) failure = ec.message();
     }
-    int failed = failure.empty() ? 0 : 1;
-    MPI_Bcast(&failed, 1, MPI_INT, 0, comm);
-    if (failed)
+    if (grainflow::comm::broadcast(failure.empty() ? 0 : 1, 0, comm))
       throw grainflow::InputError("--output " + output_dir.string() +
                                   ": cannot create the directory" +
                                   (failure.empty() ? "" : ": " + failure));
@@ -113,38 +140,17 @@ int run(const std::string& case_path, const std::filesystem::path& output_dir,
 #endif
     const grainflow::RunSummary summary =
         grainflow::run_case(config, comm, output_dir, observers, std::cout, restart);
-    if (rank_of(comm) == 0) {
-      grainflow::write_summary_json(summary, output_dir / "summary.json");
-      std::cout << "done: " << summary.steps << " steps, " << summary.simulated_time_s
-                << " s simulated in " << summary.wall_time_s << " s wall on " << summary.ranks
-                << (summary.ranks == 1 ? " rank" : " ranks") << ", imbalance "
-                << summary.imbalance_final << ", " << summary.rebalances << " rebalances, "
-                << summary.particle_steps_per_second << " particle-steps/s, " << summary.list_builds
-                << " neighbour-list builds" << std::endl;
-      std::cout << std::setprecision(3) << "memory: " << summary.bytes_per_particle
-                << " B per particle (peak RSS " << summary.peak_resident_bytes / 1e9 << " GB on "
-                << summary.ranks << (summary.ranks == 1 ? " rank, " : " ranks, ")
-                << summary.resident_before_particles_bytes / 1e9
-                << " GB of it before the particles; engine arrays "
-                << summary.engine_bytes / std::max<double>(1, summary.particles_final)
-                << " B per particle)" << std::setprecision(6) << std::endl;
-      if (summary.has_discharge)
-        std::cout << "discharge: " << summary.discharged_mass_kg << " kg passed, steady rate "
-                  << summary.discharge_rate_kg_per_s << " kg/s; Beverloo (C "
-                  << grainflow::kBeverlooC << ", k " << grainflow::kBeverlooK << ", "
-                  << (summary.circular_orifice ? "circular orifice, D0 = "
-                                               : "square orifice of side s = ")
-                  << summary.beverloo_orifice_diameter_m << " m"
-                  << (summary.circular_orifice ? "" : ", W = (4/pi) C rho_b sqrt(g) (s - k d)^2.5")
-                  << "): " << summary.beverloo_rate_kg_per_s << " kg/s" << std::endl;
-      if (summary.has_filling)
-        std::cout << "filling: settled at t = " << summary.settled_time_s << " s, "
-                  << summary.filling_wall_time_s << " s wall"
-                  << (summary.restarted_from.empty() ? "" : " (restarted: filled before)")
-                  << "; discharge from t = " << summary.gate_open_time_s << " s, "
-                  << summary.discharge_wall_time_s << " s wall" << std::endl;
-    }
+    if (summary.stop_request != 0) stopped_code = grainflow::stop_exit_code(summary.stop_request);
+    // Rank 0 writes the summary; every rank learns whether it could.
+    grainflow::comm::collectively(comm, [&] {
+      if (rank_of(comm) == 0) grainflow::write_summary_json(summary, output_dir / "summary.json");
+    });
+    if (rank_of(comm) == 0 && summary.stop_request != 0)
+      print_stop(summary, program, case_path, output_dir);
+    else if (rank_of(comm) == 0)
+      print_done(summary);
   });
+  return code != grainflow::kExitSuccess ? code : stopped_code;
 }
 
 }  // namespace
@@ -163,7 +169,12 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   std::string restart_path;
   run_cmd->add_option("--restart", restart_path,
-                      "continue from this checkpoint (e.g. DIR/filled.h5 of an earlier run)");
+                      "continue from this checkpoint (e.g. DIR/filled.h5 of an earlier run), or "
+                      "from the newest readable checkpoint in this directory");
+  std::string max_wall_time;
+  run_cmd->add_option("--max-wall-time", max_wall_time,
+                      "stop with a checkpoint once this much wall time has passed (90, 90s, 30m, "
+                      "2h, H:MM:SS), exit 0; set it a little below the batch limit");
   CLI::App* check_cmd = app.add_subcommand("check", "validate a case without running it");
   check_cmd->add_option("CASE", case_path, "case file (TOML)")->required();
   int check_ranks = 0;
@@ -186,7 +197,14 @@ int main(int argc, char** argv) {
   if (*run_cmd) {
     std::optional<std::filesystem::path> restart;
     if (!restart_path.empty()) restart = restart_path;
-    code = run(case_path, output_dir, restart, MPI_COMM_WORLD);
+    // A signal from now on ends the run with a checkpoint; a second one ends it at once.
+    grainflow::install_stop_handlers();
+    code = guarded(MPI_COMM_WORLD, [&] {
+      if (!max_wall_time.empty())
+        grainflow::set_wall_time_limit(grainflow::parse_duration_s(max_wall_time));
+    });
+    if (code == grainflow::kExitSuccess)
+      code = run(case_path, output_dir, restart, argv[0], MPI_COMM_WORLD);
   }
   if (*check_cmd) code = check(case_path, check_ranks, MPI_COMM_WORLD);
   MPI_Finalize();
