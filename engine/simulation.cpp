@@ -50,8 +50,9 @@ CellGrid make_grid(const CaseConfig& c, const Vec3& lo, const Vec3& hi, double c
   try {
     return CellGrid(lo, hi, cell_m);
   } catch (const std::length_error&) {
-    throw InputError(c.source_path + ": domain: too large for the contact grid (more than 4e9 " +
-                     "cells of " + std::to_string(cell_m) + " m); shrink domain.min/domain.max");
+    throw InputError(c.source_path + ": domain: too large for the contact grid (more than " +
+                     std::to_string(static_cast<std::int64_t>(kMaxGridCells)) + " cells of " +
+                     std::to_string(cell_m) + " m); shrink domain.min/domain.max");
   }
 }
 

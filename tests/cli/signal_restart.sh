@@ -9,6 +9,13 @@ grainflow=$1 digest=$2 mpiexec=$3 case_file=$4 out=$5 sig=$6
 fail() { echo "FAIL: $*" >&2; exit 1; }
 rm -rf "$out" && mkdir -p "$out"
 mpi() { "$mpiexec" --oversubscribe -np 2 "$@"; }
+if [[ $sig == WALL ]]; then
+  # Ten times longer (62 500 steps, several seconds), so that the limit falls mid-run however
+  # fast the machine.
+  sed 's/^end = 0.05$/end = 0.5/' "$case_file" > "$out/long.toml"
+  grep -q '^end = 0.5$' "$out/long.toml" || fail "$case_file: no 'end = 0.05' line to lengthen"
+  case_file=$out/long.toml
+fi
 
 # The uninterrupted run, its final checkpoint the reference.
 mpi "$grainflow" run "$case_file" -o "$out/whole" > "$out/whole.log" 2>&1 || fail "uninterrupted run: $(cat "$out/whole.log")"
@@ -17,7 +24,7 @@ mpi "$grainflow" run "$case_file" -o "$out/whole" --restart "$out/whole/checkpoi
 
 # The interrupted run.
 extra=()
-[[ $sig == WALL ]] && extra=(--max-wall-time 2s)
+[[ $sig == WALL ]] && extra=(--max-wall-time 3s)
 mpi "$grainflow" run "$case_file" -o "$out/part" "${extra[@]}" > "$out/part.log" 2>&1 &
 launcher=$!
 if [[ $sig != WALL ]]; then
