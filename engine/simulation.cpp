@@ -241,28 +241,41 @@ void Simulation::step() {
   integrator_->predict(store_, dt_s_);
   ++step_;
   time_s_ = static_cast<double>(step_) * dt_s_;  // not a running sum, which drifts
+  compute_s = thread_cpu_time_s() - compute_s;
+  // The ghosts' new x, v, w travel while this rank checks its state and waits in the reduction
+  // (MPI moves them there), and while it evaluates what reads no ghost.
+  double start = wall_time_s();
+  exchange_.start_ghost_update(store_);
+  double comm_s = wall_time_s() - start;
+
+  const double check_start = thread_cpu_time_s();
   double moved2 = 0;
   std::string failure = std::exchange(pending_failure_, {});
   if (failure.empty()) failure = check_state(moved2);
-  compute_s = thread_cpu_time_s() - compute_s;
+  compute_s += thread_cpu_time_s() - check_start;
 
   // Compute time excludes every MPI call: waiting ranks poll, which thread CPU time would count
   // as work.
-  double start = wall_time_s();
-  moved2 = agree_on_failures_and_displacement(failure, moved2);
-  double comm_s = wall_time_s() - start;
-  const bool rebuilding = rebuild_due(moved2);
+  start = wall_time_s();
+  bool rebuilding = false;
+  try {
+    moved2 = agree_on_failures_and_displacement(failure, moved2);
+    comm_s += wall_time_s() - start;
+    rebuilding = rebuild_due(moved2);
+  } catch (...) {
+    exchange_.finish_ghost_update(store_);  // no message left pending
+    throw;
+  }
   if (rebuilding) {
+    start = wall_time_s();
+    exchange_.finish_ghost_update(store_);  // superseded by the new ghosts
+    comm_s += wall_time_s() - start;
     // The CPU time of a build less its messages (polled, so CPU time there is wall time).
     const double build_start = thread_cpu_time_s();
     double build_comm_s = 0;
     collectively([&] { rebuild(build_comm_s); });
     comm_s += build_comm_s;
     compute_s += std::max(0.0, thread_cpu_time_s() - build_start - build_comm_s);
-  } else {
-    start = wall_time_s();
-    exchange_.start_ghost_update(store_);
-    comm_s += wall_time_s() - start;
   }
   const double forces_start = thread_cpu_time_s();
   // A failure here is reported at the next step's reduction (or at finish), with this step
