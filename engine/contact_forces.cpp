@@ -72,13 +72,6 @@ ContactForces::ContactForces(HertzMindlin particle_law, HertzMindlin wall_law, V
                              const std::vector<PolygonWall>& walls)
     : particle_law_(particle_law), wall_law_(wall_law), gravity_(gravity), walls_(walls) {}
 
-ContactCounts ContactForces::compute(ParticleStore& p, NeighborList& list, double t_s,
-                                     double dt_s) const {
-  ContactCounts counts = compute_local(p, list, t_s, dt_s);
-  counts.particle_pairs += add_remaining_pairs(p, list, dt_s);
-  return counts;
-}
-
 ContactCounts ContactForces::compute_local(ParticleStore& p, NeighborList& list, double t_s,
                                            double dt_s) const {
   add_gravity(p);

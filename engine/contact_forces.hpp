@@ -30,8 +30,6 @@ class ContactForces {
   ContactForces(HertzMindlin particle_law, HertzMindlin wall_law, Vec3 gravity,
                 const std::vector<PolygonWall>& walls);
 
-  /// Everything: compute_local, then add_remaining_pairs.
-  ContactCounts compute(ParticleStore& p, NeighborList& list, double t_s, double dt_s) const;
   /// Gravity, the pairs of ListPart::kLocalOnly and the walls: what reads no ghost, and so can
   /// run while the ghosts' positions are in flight.
   ContactCounts compute_local(ParticleStore& p, NeighborList& list, double t_s, double dt_s) const;
