@@ -68,7 +68,8 @@ std::uint64_t offset_of(std::uint64_t v, MPI_Comm comm) {
 
 // Calls f(name, array) for every per-particle array a checkpoint holds, in file order: the
 // field table's kCheckpoint fields (engine/particle_fields). A store that does not keep Gear's
-// derivatives (velocity Verlet) writes zeros for them.
+// derivatives (velocity Verlet) writes zeros for them, and reads none (the checksum then
+// covers them as the zeros they must be).
 template <class Store, class F>
 void for_each_array(Store& s, F&& f) {
   for_each_field(kCheckpoint, [&](const auto& field) {
@@ -78,8 +79,6 @@ void for_each_array(Store& s, F&& f) {
     } else if constexpr (std::is_const_v<Store>) {
       const std::vector<T> zeros(s.n_local(), zero_value<T>());
       f(field.name, zeros);
-    } else {
-      throw std::logic_error("read_checkpoint needs a store that keeps Gear's derivatives");
     }
   });
 }
@@ -330,6 +329,21 @@ std::string particles_path(const char* name) {
   return std::string(kParticles) + "/" + name;
 }
 
+// A velocity Verlet run writes zeros for Gear's derivatives and reads none back; they are still
+// checked, one at a time, so that damage there is refused as anywhere else.
+void require_zeros(const std::vector<std::pair<std::string, Hid>>& sets, const Rows& rows,
+                   hid_t dxpl) {
+  std::vector<Vec3> values(rows.count);
+  for (const auto& [name, set] : sets) {
+    read_rows(set.get(), particles_path(name.c_str()), values.data(), rows, dxpl);
+    for (const Vec3& v : values)
+      if (std::bit_cast<std::uint64_t>(v.x()) | std::bit_cast<std::uint64_t>(v.y()) |
+          std::bit_cast<std::uint64_t>(v.z()))
+        throw Refusal(std::string(kReading) + "checksum mismatch (" + particles_path(name.c_str()) +
+                      " of a velocity Verlet checkpoint is not zero)");
+  }
+}
+
 }  // namespace
 
 void write_checkpoint(const std::filesystem::path& path, CheckpointMeta meta,
@@ -480,6 +494,7 @@ CheckpointMeta read_checkpoint(const std::filesystem::path& path, ParticleStore&
   std::uint64_t stored_checksum = 0;
   Rows particles, springs;
   std::vector<std::pair<std::string, Hid>> arrays;
+  std::vector<std::pair<std::string, Hid>> zero_arrays;  // Gear's, of a velocity Verlet run
   Hid counts_set, partner_set, spring_set;
   refuse(attempt_together(
       [&] {
@@ -507,6 +522,8 @@ CheckpointMeta read_checkpoint(const std::filesystem::path& path, ParticleStore&
                         std::to_string(kCheckpointVersion));
         meta = read_meta(attributes, version);
         meta.version = static_cast<int>(version);
+        // A velocity Verlet run's Gear derivatives are zeros: not read, not allocated.
+        loaded.set_gear_derivatives(meta.parameters.integrator == IntegratorKind::kGear5);
         stored_checksum = attributes.uint64("checksum");
 
         const hsize_t n = rows_of(h5.get(), particles_path("id"));
@@ -518,6 +535,12 @@ CheckpointMeta read_checkpoint(const std::filesystem::path& path, ParticleStore&
           using T = typename std::decay_t<decltype(array)>::value_type;
           arrays.emplace_back(name, open_dataset<T>(h5.get(), particles_path(name), n));
         });
+        if (!loaded.holds_gear_derivatives())
+          for_each_field(kCheckpoint, [&](const auto& field) {
+            if (field.carried_by(kGearOnly))
+              zero_arrays.emplace_back(field.name,
+                                       open_dataset<Vec3>(h5.get(), particles_path(field.name), n));
+          });
         counts_set = open_dataset<std::uint8_t>(h5.get(), "contacts/count", n);
         const hsize_t m = rows_of(h5.get(), "contacts/partner");
         partner_set = open_dataset<std::uint64_t>(h5.get(), "contacts/partner", m);
@@ -527,6 +550,7 @@ CheckpointMeta read_checkpoint(const std::filesystem::path& path, ParticleStore&
       },
       comm));
 
+  loaded.reserve(particles.count);  // exactly: one rank's share may be all it ever holds
   loaded.append_locals(particles.count);
   Hid dxpl;
   std::vector<std::uint8_t> counts(particles.count);
@@ -553,16 +577,13 @@ CheckpointMeta read_checkpoint(const std::filesystem::path& path, ParticleStore&
           read_rows(arrays[k++].second.get(), particles_path(name), array.data(), particles,
                     dxpl.get());
         });
-        std::vector<std::uint64_t> partners(springs.count);
-        std::vector<Vec3> values(springs.count, Vec3::Zero());
-        read_rows(partner_set.get(), "contacts/partner", partners.data(), springs, dxpl.get());
-        read_rows(spring_set.get(), "contacts/spring", values.data(), springs, dxpl.get());
-        std::size_t first = 0;
-        for (std::size_t i = 0; i < counts.size(); ++i) {
-          loaded.history.set(i, std::span(partners).subspan(first, counts[i]),
-                             std::span(values).subspan(first, counts[i]));
-          first += counts[i];
-        }
+        require_zeros(zero_arrays, particles, dxpl.get());
+        // Straight into the history's flat arrays: no second copy, no growing run by run.
+        loaded.history.assign_counts(std::vector<std::uint32_t>(counts.begin(), counts.end()));
+        read_rows(partner_set.get(), "contacts/partner",
+                  loaded.history.all_partners_to_fill().data(), springs, dxpl.get());
+        read_rows(spring_set.get(), "contacts/spring", loaded.history.all_springs_to_fill().data(),
+                  springs, dxpl.get());
         local_hash = local_particle_hash(loaded);
       },
       comm));
@@ -572,6 +593,7 @@ CheckpointMeta read_checkpoint(const std::filesystem::path& path, ParticleStore&
 
   if (meta.settled_time_s && std::isnan(*meta.settled_time_s)) meta.settled_time_s.reset();
   arrays.clear();
+  zero_arrays.clear();
   counts_set.reset();
   partner_set.reset();
   spring_set.reset();

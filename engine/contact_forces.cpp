@@ -87,9 +87,11 @@ std::int64_t ContactForces::add_remaining_pairs(ParticleStore& p, NeighborList& 
 }
 
 void ContactForces::add_gravity(ParticleStore& p) const {
+  std::vector<Vec3>& force = p.force_sums();
+  std::vector<Vec3>& torque = p.torque_sums();
   for (std::size_t i = 0; i < p.n_local(); ++i) {
-    p.force[i] = p.mass[i] * gravity_;
-    p.torque[i].setZero();
+    force[i] = p.mass[i] * gravity_;
+    torque[i].setZero();
     p.contacts[i] = 0;
   }
 }
@@ -103,8 +105,8 @@ std::int64_t ContactForces::add_pair_forces(ParticleStore& p, NeighborList& list
   const Vec3* const w = p.w.data();
   const double* const radius = p.radius.data();
   const double* const mass = p.mass.data();
-  Vec3* const force = p.force.data();
-  Vec3* const torque = p.torque.data();
+  Vec3* const force = p.force_sums().data();
+  Vec3* const torque = p.torque_sums().data();
   std::int32_t* const contacts = p.contacts.data();
   std::int64_t owned_pairs = 0;
   for (NeighborPair& pair : pairs) {
@@ -157,6 +159,8 @@ std::int64_t ContactForces::add_wall_forces(ParticleStore& p, NeighborList& list
                                             double dt_s) const {
   std::int64_t touches_total = 0;
   std::array<WallTouch, kMaxWallTouches> touches;
+  std::vector<Vec3>& force = p.force_sums();
+  std::vector<Vec3>& torque = p.torque_sums();
   for (std::size_t i = 0; i < p.n_local(); ++i) {
     const std::span<WallCandidate> candidates = list.walls_of(i);
     if (candidates.empty()) continue;
@@ -177,8 +181,8 @@ std::int64_t ContactForces::add_wall_forces(ParticleStore& p, NeighborList& list
       std::int32_t& slot = candidates[t.candidate].slot;
       if (slot == kNoSpring) slot = list.new_spring();
       const ContactForce f = wall_law_.evaluate(c, list.spring(slot), dt_s);
-      p.force[i] += f.total(c.normal);
-      p.torque[i] -= dist * c.normal.cross(f.tangential);
+      force[i] += f.total(c.normal);
+      torque[i] -= dist * c.normal.cross(f.tangential);
       ++p.contacts[i];
       ++touches_total;
     }

@@ -35,6 +35,8 @@ class ContactHistory {
   }
 
   int count(std::size_t i) const { return count_[i]; }
+  /// Entries of all particles together.
+  std::size_t entries() const { return live_; }
   std::span<const std::uint64_t> partners(std::size_t i) const {
     return {partner_.data() + start_[i], count_[i]};
   }
@@ -57,6 +59,10 @@ class ContactHistory {
     return {partner_.data() + start_[i], count_[i]};
   }
   std::span<Vec3> springs_to_fill(std::size_t i) { return {spring_.data() + start_[i], count_[i]}; }
+  /// Right after assign_counts: every entry, particle 0's first, for one bulk read (as a
+  /// checkpoint's datasets hold them).
+  std::span<std::uint64_t> all_partners_to_fill() { return partner_; }
+  std::span<Vec3> all_springs_to_fill() { return spring_; }
   /// Keeps the particles with keep[i] != 0 (one flag per particle), in their order.
   void remove(std::span<const std::uint8_t> keep);
   /// New particle k holds old particle order[k]'s entries (order: a permutation).

@@ -92,6 +92,11 @@ void unpack_all(ParticleStore& p, std::size_t first, std::size_t count,
                    " bytes does not hold its " + std::to_string(count) + " particles");
 }
 
+void release_if_large(std::vector<std::byte>& buffer) {
+  constexpr std::size_t kKeptBytes = std::size_t{1} << 20;
+  if (buffer.capacity() > kKeptBytes) std::vector<std::byte>().swap(buffer);
+}
+
 int message_count(std::size_t bytes) {
   if (bytes > static_cast<std::size_t>(INT_MAX))
     throw RunError("Exchange: message of " + std::to_string(bytes) +
@@ -188,6 +193,10 @@ std::int64_t Exchange::migrate(ParticleStore& p, const Decomposition& d) {
   wait_all();
   // recv_ is ordered by source rank, so the arrivals' order does not depend on timing.
   unpack_all(p, first, arriving, recv_, fixed_bytes(p, kMigrate) + 1, unpack_migrant, "migration");
+  // A one-off large migration (the start, moved planes) must not hold its buffers for the rest
+  // of the run; the few migrants of a list build fit the small ones kept.
+  release_if_large(send_);
+  release_if_large(recv_);
   return sent;
 }
 

@@ -32,8 +32,8 @@ void gear_correct(Vec3* d0, Vec3& d1, Vec3& d2, Vec3& d3, Vec3& d4, Vec3& d5, co
 
 void Integrator::initialise(ParticleStore& p) const {
   for (std::size_t i = 0; i < p.n_local(); ++i) {
-    p.a[i] = p.force[i] / p.mass[i];
-    p.dw[i] = p.torque[i] / p.inertia[i];
+    p.a[i] = p.force_sums()[i] / p.mass[i];  // in place without Gear's arrays
+    p.dw[i] = p.torque_sums()[i] / p.inertia[i];
   }
 }
 
@@ -64,11 +64,14 @@ void VelocityVerlet::predict(ParticleStore& p, double dt_s) const {
 
 void VelocityVerlet::correct(ParticleStore& p, double dt_s) const {
   const double half_dt = 0.5 * dt_s;
+  // The sums are a and dw themselves when the store keeps no Gear arrays: turned in place.
+  const std::vector<Vec3>& force = p.force_sums();
+  const std::vector<Vec3>& torque = p.torque_sums();
   for (std::size_t i = 0; i < p.n_local(); ++i) {
     // One division a quantity, not one a component.
-    p.a[i] = p.force[i] * (1.0 / p.mass[i]);
+    p.a[i] = force[i] * (1.0 / p.mass[i]);
     p.v[i] += half_dt * p.a[i];
-    p.dw[i] = p.torque[i] * (1.0 / p.inertia[i]);
+    p.dw[i] = torque[i] * (1.0 / p.inertia[i]);
     p.w[i] += half_dt * p.dw[i];
   }
 }

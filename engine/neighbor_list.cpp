@@ -59,34 +59,58 @@ void NeighborList::build(ParticleStore& p, CellGrid& grid, const WallIndex& wall
   if (p.size() > std::numeric_limits<std::uint32_t>::max())
     throw std::length_error("NeighborList: more than 2^32 particles on one rank");
   n_local_ = p.n_local();
-  const std::size_t springs_before = springs_.size();
+  // Room for every spring the histories hold and for as many contacts beginning before the
+  // next build as began since the last one (and a quarter more), so that the slots neither
+  // double in mid-run nor keep the stale slots of ended contacts.
+  // (At the first build, or after a quiet spell, an eighth of the springs.)
+  const std::size_t held = p.history.entries();
+  const std::size_t begun = springs_.size() - std::min(springs_.size(), slots_at_build_);
   springs_.clear();
-  springs_.reserve(springs_before);
+  springs_.reserve(held + std::max(begun + begun / 4, held / 8) + 64);
   grid.bin(p.x);
   build_pairs(p, grid, by_ids);
   build_walls(p, grid, wall_index, walls, t_s);
   // The slots now hold every spring; the histories fill again at store_history().
   p.history.clear_entries();
   x_at_build_.assign(p.x.begin(), p.x.begin() + static_cast<std::ptrdiff_t>(n_local_));
-  trim(springs_);
+  slots_at_build_ = springs_.size();
   built_ = true;
   ++builds_;
 }
 
-void NeighborList::build_pairs(const ParticleStore& p, const CellGrid& grid, bool by_ids) {
-  const std::size_t previous = pairs_.size();
-  pairs_.clear();
-  pairs_.reserve(previous + previous / 8);
-  std::vector<NeighborPair> with_ghost;  // after the pairs of two locals
-  with_ghost.reserve(previous - local_only_pairs_ + (previous - local_only_pairs_) / 8);
+template <class F>
+void NeighborList::for_each_pair_in_reach(const ParticleStore& p, const CellGrid& grid,
+                                          F&& f) const {
   const auto n_local = static_cast<std::uint32_t>(n_local_);
   grid.for_each_candidate_pair([&](std::uint32_t a, std::uint32_t b) {
     if (a >= n_local && b >= n_local) return;  // two ghosts: their owners see the pair
     const double reach = p.radius[a] + p.radius[b] + skin_m_;
     if ((p.x[a] - p.x[b]).squaredNorm() >= reach * reach) return;
+    f(a, b, a < n_local && b < n_local);
+  });
+}
+
+void NeighborList::build_pairs(const ParticleStore& p, const CellGrid& grid, bool by_ids) {
+  std::size_t local_only = local_only_pairs_, with_ghosts = pairs_.size() - local_only_pairs_;
+  if (pairs_.empty()) {
+    // The first build counts first: growing by doubling would hold up to three times the
+    // list at once, the peak of a run's memory.
+    local_only = with_ghosts = 0;
+    for_each_pair_in_reach(p, grid, [&](std::uint32_t, std::uint32_t, bool locals) {
+      ++(locals ? local_only : with_ghosts);
+    });
+  } else {
+    local_only += local_only / 8;
+    with_ghosts += with_ghosts / 8;
+  }
+  pairs_.clear();
+  pairs_.reserve(local_only + with_ghosts);
+  std::vector<NeighborPair> with_ghost;  // after the pairs of two locals
+  with_ghost.reserve(with_ghosts);
+  for_each_pair_in_reach(p, grid, [&](std::uint32_t a, std::uint32_t b, bool locals) {
     const bool a_first = p.id[a] < p.id[b];
     const NeighborPair pair{a_first ? a : b, a_first ? b : a, kNoSpring};
-    (a < n_local && b < n_local ? pairs_ : with_ghost).push_back(pair);
+    (locals ? pairs_ : with_ghost).push_back(pair);
   });
   local_only_pairs_ = by_ids ? 0 : pairs_.size();
   pairs_.insert(pairs_.end(), with_ghost.begin(), with_ghost.end());

@@ -77,6 +77,9 @@ class NeighborList {
   std::int64_t builds() const { return builds_; }
 
  private:
+  /// Calls f(a, b, both_local) for every pair closer than r_a + r_b + skin, not both ghosts.
+  template <class F>
+  void for_each_pair_in_reach(const ParticleStore& p, const CellGrid& grid, F&& f) const;
   void build_pairs(const ParticleStore& p, const CellGrid& grid, bool by_ids);
   void build_walls(const ParticleStore& p, const CellGrid& grid, const WallIndex& wall_index,
                    const std::vector<PolygonWall>& walls, double t_s);
@@ -91,6 +94,7 @@ class NeighborList {
   std::vector<std::uint32_t> wall_begin_;  // n_local + 1 offsets into wall_candidates_
   std::vector<WallCandidate> wall_candidates_;
   std::vector<Vec3> springs_;  // slots; those of ended contacts are stale until the next build
+  std::size_t slots_at_build_ = 0;
   std::vector<Vec3> x_at_build_;
 };
 

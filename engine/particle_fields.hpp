@@ -52,8 +52,8 @@ inline constexpr std::tuple kParticleFields{
     ParticleField<Vec3>{"w3", &ParticleStore::w3, kMigrate | kCheckpoint | kGearOnly},
     ParticleField<Vec3>{"w4", &ParticleStore::w4, kMigrate | kCheckpoint | kGearOnly},
     ParticleField<Vec3>{"w5", &ParticleStore::w5, kMigrate | kCheckpoint | kGearOnly},
-    ParticleField<Vec3>{"force", &ParticleStore::force, 0},
-    ParticleField<Vec3>{"torque", &ParticleStore::torque, 0},
+    ParticleField<Vec3>{"force", &ParticleStore::force, kGearOnly},
+    ParticleField<Vec3>{"torque", &ParticleStore::torque, kGearOnly},
     ParticleField<std::int32_t>{"contacts", &ParticleStore::contacts, kMigrate},
 };
 

@@ -4,8 +4,10 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <optional>
 #include <random>
+#include <stdexcept>
 #include <string>
 
 #include "engine/errors.hpp"
@@ -46,44 +48,85 @@ std::vector<Vec3> layer_sites(const ParticleSourceConfig& s, double z, std::mt19
   std::shuffle(sites.begin(), sites.end(), rng);
   return sites;
 }
-std::vector<ParticleSpec> lattice_particles(const CaseConfig& config) {
+// Lowest and highest centre of all particles, m (the layers' range).
+struct HeightRange {
+  double lo_m = std::numeric_limits<double>::infinity();
+  double hi_m = -std::numeric_limits<double>::infinity();
+  void add(double z_m) {
+    lo_m = std::min(lo_m, z_m);
+    hi_m = std::max(hi_m, z_m);
+  }
+};
+
+// Sites of the region, counted by the very loops that make them (so rounding in the running
+// coordinates cannot make the count differ), up to `needed`: the count, or fewer if fewer fit.
+std::int64_t lattice_sites_up_to(const ParticleSourceConfig& s, std::int64_t needed) {
+  const double margin = lattice_margin(s);
+  std::int64_t per_layer = 0;
+  for (double y = s.region_min.y() + margin; y <= s.region_max.y() - margin && per_layer < needed;
+       y += s.lattice_spacing_m)
+    for (double x = s.region_min.x() + margin; x <= s.region_max.x() - margin && per_layer < needed;
+         x += s.lattice_spacing_m)
+      ++per_layer;
+  std::int64_t sites = 0;
+  for (double z = s.region_min.z() + margin;
+       z <= s.region_max.z() - margin && sites < needed && per_layer > 0; z += s.lattice_spacing_m)
+    sites += per_layer;
+  return std::min(sites, needed);
+}
+
+// The share's lattice particles: every rank draws the whole random stream, so its particles
+// are the ones a single rank would make.
+std::vector<ParticleSpec> lattice_particles(const CaseConfig& config, ParticleShare share,
+                                            HeightRange& heights) {
   const ParticleSourceConfig& s = config.particles;
   std::mt19937_64 rng(s.seed);
   std::uniform_real_distribution<double> diameter(s.diameter_min_m, s.diameter_max_m);
   std::uniform_real_distribution<double> jitter(-s.jitter_m, s.jitter_m);
   const double margin = lattice_margin(s);
 
-  std::vector<ParticleSpec> out;  // not reserved: an absurd count must fail as "does not fit"
-  for (double z = s.region_min.z() + margin;
-       z <= s.region_max.z() - margin && std::ssize(out) < s.count; z += s.lattice_spacing_m) {
+  const std::int64_t sites = lattice_sites_up_to(s, s.count);
+  if (sites < s.count)
+    throw InputError(config.source_path + ": particles.count = " + std::to_string(s.count) +
+                     " does not fit: the region holds " + std::to_string(sites) +
+                     " lattice sites at particles.lattice_spacing; enlarge particles.region_min/"
+                     "region_max or lower the count");
+  std::vector<ParticleSpec> out;
+  out.reserve(static_cast<std::size_t>(share.first(s.count, share.rank + 1) -
+                                       share.first(s.count, share.rank)));
+  std::int64_t made = 0;
+  for (double z = s.region_min.z() + margin; z <= s.region_max.z() - margin && made < s.count;
+       z += s.lattice_spacing_m) {
     for (const Vec3& site : layer_sites(s, z, rng)) {
-      if (std::ssize(out) == s.count) break;
+      if (made == s.count) break;
       ParticleSpec p;
-      p.id = out.size() + 1;
+      p.id = static_cast<std::uint64_t>(made + 1);
       p.radius_m = 0.5 * diameter(rng);
       p.density_kg_m3 = config.particle_material.density_kg_m3;
       p.position = site + Vec3(jitter(rng), jitter(rng), jitter(rng));
       p.velocity = s.initial_velocity;
       p.angular_velocity = s.initial_angular_velocity;
-      out.push_back(p);
+      heights.add(p.position.z());
+      if (share.holds(made++, s.count)) out.push_back(p);
     }
   }
-  if (std::ssize(out) < s.count)
-    throw InputError(config.source_path + ": particles.count = " + std::to_string(s.count) +
-                     " does not fit: the region holds " + std::to_string(out.size()) +
-                     " lattice sites at particles.lattice_spacing; enlarge particles.region_min/"
-                     "region_max or lower the count");
-
+  if (made < s.count) throw std::logic_error("lattice_particles: fewer sites than counted");
   return out;
 }
 
-// Layers by height, equal slices between the lowest and the highest centre.
-void assign_layers(std::vector<ParticleSpec>& particles, int layers) {
-  double z_lo = particles.front().position.z(), z_hi = z_lo;
-  for (const ParticleSpec& p : particles) {
-    z_lo = std::min(z_lo, p.position.z());
-    z_hi = std::max(z_hi, p.position.z());
-  }
+// Keeps the share's particles of all of them, in their order, and frees the rest.
+void keep_share(std::vector<ParticleSpec>& particles, ParticleShare share) {
+  std::size_t kept = 0;
+  for (std::size_t k = 0; k < particles.size(); ++k)
+    if (share.holds(static_cast<std::int64_t>(k), std::ssize(particles)))
+      particles[kept++] = particles[k];
+  particles.resize(kept);
+  particles.shrink_to_fit();
+}
+
+// Layers by height, equal slices between the lowest and the highest centre of all particles.
+void assign_layers(std::vector<ParticleSpec>& particles, int layers, HeightRange heights) {
+  const double z_lo = heights.lo_m, z_hi = heights.hi_m;
   const double slice = (z_hi - z_lo) / layers;
   for (ParticleSpec& p : particles)
     p.layer =
@@ -132,10 +175,15 @@ std::string initial_overlap_note(const CaseConfig& config) {
 }
 
 std::vector<ParticleSpec> generate_particles(const CaseConfig& config) {
+  return generate_particles(config, ParticleShare{});
+}
+
+std::vector<ParticleSpec> generate_particles(const CaseConfig& config, ParticleShare share) {
   std::vector<ParticleSpec> particles;
+  HeightRange heights;
   switch (config.particles.source) {
     case ParticleSource::kLattice:
-      particles = lattice_particles(config);
+      particles = lattice_particles(config, share, heights);
       break;
     case ParticleSource::kFile:
       try {
@@ -155,7 +203,11 @@ std::vector<ParticleSpec> generate_particles(const CaseConfig& config) {
       }
       break;
   }
-  assign_layers(particles, config.particles.layers);
+  if (config.particles.source != ParticleSource::kLattice) {
+    for (const ParticleSpec& p : particles) heights.add(p.position.z());
+    keep_share(particles, share);
+  }
+  assign_layers(particles, config.particles.layers, heights);
   return particles;
 }
 

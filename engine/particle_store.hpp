@@ -45,8 +45,8 @@ class ParticleStore {
   std::vector<Vec3> w4;
   std::vector<Vec3> w5;
 
-  std::vector<Vec3> force;             ///< N, summed each step
-  std::vector<Vec3> torque;            ///< N m
+  std::vector<Vec3> force;             ///< N, summed each step (Gear only; see force_sums)
+  std::vector<Vec3> torque;            ///< N m (Gear only)
   std::vector<std::int32_t> contacts;  ///< particle-particle plus wall contacts this step
 
   ContactHistory history;  ///< tangential springs, held by the owning particle of each pair
@@ -74,9 +74,20 @@ class ParticleStore {
   /// Total kinetic energy (translation + rotation) of the locals, J.
   double kinetic_energy_j() const;
 
-  /// Whether the Gear-only arrays (x3..x5, w3..w5) are stored; they are empty otherwise, which
-  /// saves 144 bytes a particle under velocity Verlet. On by default.
+  /// Whether the Gear-only arrays (x3..x5, w3..w5, force, torque) are stored; they are empty
+  /// otherwise, which saves 192 bytes a particle under velocity Verlet. On by default.
   bool holds_gear_derivatives() const { return gear_; }
+
+  /// Where a step's force and torque sums accumulate: force and torque under Gear, whose
+  /// corrector needs them beside the predicted accelerations; a and dw under velocity Verlet,
+  /// whose corrector turns them into accelerations in place (the predictor has used the old
+  /// ones by then).
+  std::vector<Vec3>& force_sums() { return gear_ ? force : a; }
+  std::vector<Vec3>& torque_sums() { return gear_ ? torque : dw; }
+  /// Force on local i from the last completed step, N (m a under velocity Verlet).
+  Vec3 force_n(std::size_t i) const { return gear_ ? force[i] : mass[i] * a[i]; }
+  /// Torque on local i from the last completed step, N m (I dw under velocity Verlet).
+  Vec3 torque_nm(std::size_t i) const { return gear_ ? torque[i] : inertia[i] * dw[i]; }
   void set_gear_derivatives(bool on);
 
   /// Heap bytes held by the per-particle arrays and the contact history (capacity, not size).

@@ -49,16 +49,15 @@ void require_clear_of_walls(const CaseConfig& config, const std::vector<Particle
 }
 
 // The simulation of a case from its generated particles, checked against its walls. Every
-// rank generates them all (the generator is deterministic) and starts with every size-th one;
+// rank makes only its share, a block of consecutive ones (the generator is deterministic);
 // the simulation then sends each to the owner of its box.
 std::unique_ptr<Simulation> make_simulation(const CaseConfig& config, MPI_Comm comm) {
   std::vector<ParticleSpec> share;
-  {
-    const std::vector<ParticleSpec> all = generate_particles(config);
-    require_clear_of_walls(config, all, make_walls(config.walls));
-    share = round_robin_share(all, comm);
-  }  // all of them freed before the simulation allocates its own arrays
-  return std::make_unique<Simulation>(config, share, comm);
+  comm::collectively(comm, [&] {
+    share = generate_particles(config, ParticleShare{rank_of(comm), size_of(comm)});
+    require_clear_of_walls(config, share, make_walls(config.walls));
+  });
+  return std::make_unique<Simulation>(config, std::move(share), comm);
 }
 
 // A simulation and what the run knows of its past.

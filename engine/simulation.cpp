@@ -39,10 +39,19 @@ double global_max_radius(const CaseConfig& c, const ParticleStore& locals, MPI_C
   return r;
 }
 
-ParticleStore store_of(const std::vector<ParticleSpec>& particles) {
+// The store of the case's integrator from the start: a store holding Gear's arrays that are
+// then dropped would need 192 bytes a particle more for a moment.
+ParticleStore store_of(const CaseConfig& c, const std::vector<ParticleSpec>& particles) {
   ParticleStore store;
+  store.set_gear_derivatives(c.integrator == IntegratorKind::kGear5);
   store.reserve(particles.size());
   for (const ParticleSpec& p : particles) store.add_local(p);
+  return store;
+}
+
+ParticleStore store_of(const CaseConfig& c, std::vector<ParticleSpec>&& particles) {
+  ParticleStore store = store_of(c, particles);
+  std::vector<ParticleSpec>().swap(particles);
   return store;
 }
 
@@ -82,7 +91,11 @@ double max_radius(const std::vector<ParticleSpec>& particles) {
 
 Simulation::Simulation(const CaseConfig& config, const std::vector<ParticleSpec>& particles,
                        MPI_Comm comm)
-    : Simulation(config, store_of(particles), 0, false, comm) {}
+    : Simulation(config, store_of(config, particles), 0, false, comm) {}
+
+Simulation::Simulation(const CaseConfig& config, std::vector<ParticleSpec>&& particles,
+                       MPI_Comm comm)
+    : Simulation(config, store_of(config, std::move(particles)), 0, false, comm) {}
 
 Simulation::Simulation(const CaseConfig& config, ParticleStore locals, std::int64_t step,
                        MPI_Comm comm)

@@ -34,6 +34,8 @@ class Simulation {
   /// exactly one rank); the planes are placed for equal counts and particles sent to their
   /// owners. Collective. Throws InputError when the case's decomposition does not fit.
   Simulation(const CaseConfig& config, const std::vector<ParticleSpec>& particles, MPI_Comm comm);
+  /// The same, freeing `particles` once they are in the store (before any message).
+  Simulation(const CaseConfig& config, std::vector<ParticleSpec>&& particles, MPI_Comm comm);
   /// Continues a saved run: `locals` are this rank's share of a checkpoint's particles with
   /// their full integrator state and contact history, at step `step`. The initial force
   /// evaluation is skipped (re-evaluating would advance the springs of the saved state), so the

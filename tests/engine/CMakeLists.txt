@@ -37,6 +37,7 @@ target_include_directories(checkpoint_test SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
 target_link_libraries(checkpoint_test PRIVATE ${HDF5_LIBRARIES})
 target_compile_definitions(checkpoint_test PRIVATE GRAINFLOW_TEST_DATA="${PROJECT_SOURCE_DIR}/tests/data")
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
+grainflow_unit_test(particle_generator_test SOURCES particle_generator_test.cpp)
 grainflow_unit_test(reference_lattice_test SOURCES reference_lattice_test.cpp)
 target_compile_definitions(reference_lattice_test PRIVATE
   GRAINFLOW_TEST_DATA="${PROJECT_SOURCE_DIR}/tests/data" GRAINFLOW_PYTHON="${Python3_EXECUTABLE}")

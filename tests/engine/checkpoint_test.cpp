@@ -109,6 +109,9 @@ ParticleStore random_store(int rank, int ranks, std::uint64_t seed, const Layout
   };
 
   ParticleStore s;
+  // Gear's derivatives only where the recorded integrator is Gear's, as a run stores them.
+  const bool gear = testing::checkpoint_test_config(seed).integrator == IntegratorKind::kGear5;
+  s.set_gear_derivatives(gear);
   const std::size_t n = count_on(rank, ranks, layout);
   s.append_locals(n);
   for (std::size_t i = 0; i < n; ++i) {
@@ -120,14 +123,16 @@ ParticleStore random_store(int rank, int ranks, std::uint64_t seed, const Layout
     s.x[i] = vec(0.1);
     s.v[i] = vec(1.0);
     s.a[i] = vec(10.0);
-    s.x3[i] = vec(1.0e3);
-    s.x4[i] = vec(1.0e6);
-    s.x5[i] = vec(1.0e9);
     s.w[i] = vec(100.0);
     s.dw[i] = vec(1.0e4);
-    s.w3[i] = vec(1.0e7);
-    s.w4[i] = vec(1.0e10);
-    s.w5[i] = vec(1.0e13);
+    if (gear) {
+      s.x3[i] = vec(1.0e3);
+      s.x4[i] = vec(1.0e6);
+      s.x5[i] = vec(1.0e9);
+      s.w3[i] = vec(1.0e7);
+      s.w4[i] = vec(1.0e10);
+      s.w5[i] = vec(1.0e13);
+    }
     if (!layout.springs) continue;
     // Counts 0..kSlots, with particle 1 full and every 5th without contacts.
     const int count = i % 5 == 0 ? 0 : i == 1 ? 16 : static_cast<int>(rng() % (16 + 1));
@@ -139,10 +144,11 @@ ParticleStore random_store(int rank, int ranks, std::uint64_t seed, const Layout
     }
     s.history.set(i, partners, springs);
   }
-  if (n > 0) {
+  if (n > 0 && gear) {
     s.x3[0].x() = -0.0;
     s.x5[0].y() = std::numeric_limits<double>::denorm_min();
   }
+  if (n > 0) s.a[0].z() = gear ? s.a[0].z() : -0.0;
   return s;
 }
 
@@ -196,14 +202,18 @@ std::string difference(const ParticleStore& a, std::size_t i, const ParticleStor
   field("x", a.x, b.x);
   field("v", a.v, b.v);
   field("a", a.a, b.a);
-  field("x3", a.x3, b.x3);
-  field("x4", a.x4, b.x4);
-  field("x5", a.x5, b.x5);
   field("w", a.w, b.w);
   field("dw", a.dw, b.dw);
-  field("w3", a.w3, b.w3);
-  field("w4", a.w4, b.w4);
-  field("w5", a.w5, b.w5);
+  if (a.holds_gear_derivatives() != b.holds_gear_derivatives()) {
+    d += " Gear arrays held";
+  } else if (a.holds_gear_derivatives()) {
+    field("x3", a.x3, b.x3);
+    field("x4", a.x4, b.x4);
+    field("x5", a.x5, b.x5);
+    field("w3", a.w3, b.w3);
+    field("w4", a.w4, b.w4);
+    field("w5", a.w5, b.w5);
+  }
   const int n = a.history.count(i);
   if (n != b.history.count(j)) {
     d += " history count";

@@ -602,7 +602,7 @@ TEST(Exchange, GhostUpdateRefreshesEverySlotFromItsOwner) {
       }
       if (in_halves) {
         ex.start_ghost_update(s);
-        for (std::size_t i = 0; i < s.n_local(); ++i) s.force[i] = s.x[i];  // work meanwhile
+        for (std::size_t i = 0; i < s.n_local(); ++i) s.force_sums()[i] = s.x[i];  // work meanwhile
         ex.finish_ghost_update(s);
       } else {
         ex.update_ghosts(s);

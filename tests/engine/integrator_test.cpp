@@ -70,7 +70,7 @@ double oscillator_error(const Integrator& integrator, const Oscillator& osc, dou
   p.add_local(sphere(1, 1.0e-3, osc.x0, osc.v0));
   const double m = p.mass[0];
   const double k = m * osc.omega * osc.omega, c = 2 * m * osc.zeta * osc.omega;
-  const auto set_force = [&] { p.force[0] = -k * p.x[0] - c * p.v[0]; };
+  const auto set_force = [&] { p.force_sums()[0] = -k * p.x[0] - c * p.v[0]; };
   set_force();
   integrator.initialise(p);
   if (start == Start::kExact) {
@@ -97,7 +97,7 @@ double rotation_error(const Integrator& integrator, const Vec3& w0, const Vec3& 
   ParticleStore p;
   p.add_local(sphere(1, 1.0e-3, Vec3::Zero(), Vec3::Zero(), w0));
   const double inertia = p.inertia[0];
-  const auto set_torque = [&] { p.torque[0] = inertia * (alpha - lambda * p.w[0]); };
+  const auto set_torque = [&] { p.torque_sums()[0] = inertia * (alpha - lambda * p.w[0]); };
   set_torque();
   integrator.initialise(p);
   const Vec3 w_inf = lambda == 0 ? Vec3::Zero() : Vec3(alpha / lambda);

@@ -84,7 +84,7 @@ Bounce bounce(const MaterialConfig& material, const Vec3& v0, IntegratorKind kin
     const double t = sim.time_s();
     if (overlap > 0) {
       const double slip = p.v[0].x() - (kRadius - overlap) * p.w[0].y();
-      const double along = std::abs(slip) > 1e-3 ? p.force[0].x() * std::copysign(1.0, slip) : 0;
+      const double along = std::abs(slip) > 1e-3 ? p.force_n(0).x() * std::copysign(1.0, slip) : 0;
       if (along > 0) {
         ++out.friction_along_slip_steps;
         out.worst_friction_along_slip_n = std::max(out.worst_friction_along_slip_n, along);
@@ -354,7 +354,7 @@ FloorPush push_on(const std::vector<WallConfig>& floor, double x, double y, doub
   Simulation sim(config, {testing::sphere(1, kRadius, Vec3(x, y, kRadius - overlap_m))},
                  MPI_COMM_WORLD);
   sim.step();
-  return {sim.particles().force[0], sim.particles().contacts[0]};
+  return {sim.particles().force_n(0), sim.particles().contacts[0]};
 }
 
 TEST(TwoTriangleFloor, SphereOnTheSharedDiagonalFeelsOneContact) {

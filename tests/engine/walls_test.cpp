@@ -154,7 +154,7 @@ TEST(SharedEdge, SphereAtTheOuterCornerOrEdgeOfABoxTouchesItOnce) {
       // The single contact pushes straight away from the box's nearest point.
       const Vec3 nearest = x.cwiseMin(Vec3::Zero()).cwiseMax(Vec3::Constant(-0.01));
       const Vec3 away = (x - nearest).normalized();
-      EXPECT_GT(sim.particles().force[0].normalized().dot(away), 1 - 1e-9);
+      EXPECT_GT(sim.particles().force_n(0).normalized().dot(away), 1 - 1e-9);
     }
   }
 }

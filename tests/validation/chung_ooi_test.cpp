@@ -149,7 +149,7 @@ TEST(ChungOoiTest1, ElasticImpactOfTwoSpheresIsHertz) {
       const ParticleStore& p = sim.particles();
       const std::size_t a = index_of(p, 1), b = index_of(p, 2);
       const double overlap = p.radius[a] + p.radius[b] - (p.x[b] - p.x[a]).norm();
-      return std::pair{overlap, -p.force[a].x()};  // the push on sphere 1 is along -x
+      return std::pair{overlap, -p.force_n(a).x()};  // the push on sphere 1 is along -x
     };
     const Trace t = trace(sim, measure, 4000);
     const MaterialConfig& m = c.particle_material;
@@ -174,7 +174,7 @@ TEST(ChungOoiTest2, ElasticImpactOnARigidPlaneIsHertz) {
     Simulation sim(c, specs, MPI_COMM_WORLD);
     const auto measure = [&] {
       const ParticleStore& p = sim.particles();
-      return std::pair{p.radius[0] - p.x[0].z(), p.force[0].z()};
+      return std::pair{p.radius[0] - p.x[0].z(), p.force_n(0).z()};
     };
     const Trace t = trace(sim, measure, 4000);
     const MaterialConfig& m = c.particle_material;
