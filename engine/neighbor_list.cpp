@@ -15,6 +15,16 @@ void trim(std::vector<T>& v) {
   if (v.capacity() > v.size() + v.size() / 2 + 64) v.shrink_to_fit();
 }
 
+// Empties v with room for n: the old storage is freed before the new is taken, so that the two
+// are never held at once (reserve alone would copy over, holding both).
+template <class T>
+void clear_with_room(std::vector<T>& v, std::size_t n) {
+  v.clear();
+  if (v.capacity() >= n) return;
+  std::vector<T>().swap(v);
+  v.reserve(n);
+}
+
 // Pairs in lexicographic order of (id_i, id_j): a counting sort by the rank of id_i among the
 // store's ids (one sort of the particles, not of the pairs), then each particle's few partners
 // by id.
@@ -65,8 +75,7 @@ void NeighborList::build(ParticleStore& p, CellGrid& grid, const WallIndex& wall
   // (At the first build, or after a quiet spell, an eighth of the springs.)
   const std::size_t held = p.history.entries();
   const std::size_t begun = springs_.size() - std::min(springs_.size(), slots_at_build_);
-  springs_.clear();
-  springs_.reserve(held + std::max(begun + begun / 4, held / 8) + 64);
+  clear_with_room(springs_, held + std::max(begun + begun / 4, held / 8) + 64);
   grid.bin(p.x);
   build_pairs(p, grid, by_ids);
   build_walls(p, grid, wall_index, walls, t_s);
@@ -103,8 +112,7 @@ void NeighborList::build_pairs(const ParticleStore& p, const CellGrid& grid, boo
     local_only += local_only / 8;
     with_ghosts += with_ghosts / 8;
   }
-  pairs_.clear();
-  pairs_.reserve(local_only + with_ghosts);
+  clear_with_room(pairs_, local_only + with_ghosts);
   std::vector<NeighborPair> with_ghost;  // after the pairs of two locals
   with_ghost.reserve(with_ghosts);
   for_each_pair_in_reach(p, grid, [&](std::uint32_t a, std::uint32_t b, bool locals) {
