@@ -44,10 +44,15 @@ Cells cells_for(const std::vector<ParticleSpec>& particles) {
   return cells;
 }
 
-void consider(const ParticleSpec& a, const ParticleSpec& b, std::optional<Overlap>& deepest) {
+void consider(const std::vector<ParticleSpec>& particles, std::size_t i, std::size_t j,
+              std::optional<Overlap>& deepest) {
+  const ParticleSpec& a = particles[i];
+  const ParticleSpec& b = particles[j];
   const double depth = a.radius_m + b.radius_m - (a.position - b.position).norm();
   if (!(depth > 0)) return;
-  Overlap o{std::min(a.id, b.id), std::max(a.id, b.id), depth, std::min(a.radius_m, b.radius_m)};
+  if (b.id < a.id) std::swap(i, j);
+  Overlap o{
+      std::min(a.id, b.id), std::max(a.id, b.id), depth, std::min(a.radius_m, b.radius_m), i, j};
   if (!deepest || o.fraction() > deepest->fraction()) deepest = o;
 }
 
@@ -75,7 +80,7 @@ std::optional<Overlap> deepest_overlap(const std::vector<ParticleSpec>& particle
           auto it = std::lower_bound(sorted.begin(), sorted.end(), std::make_pair(key, i + 1));
           // Each pair once: only partners of a higher index, found from the lower one.
           for (; it != sorted.end() && it->first == key; ++it)
-            consider(particles[i], particles[it->second], deepest);
+            consider(particles, i, it->second, deepest);
         }
   }
   return deepest;

@@ -1,6 +1,7 @@
 #pragma once
 // The deepest overlap between initial particles: a file of given positions may hold spheres
 // that interpenetrate, which Hertz contacts turn into huge forces at the first step.
+#include <cstddef>
 #include <cstdint>
 #include <optional>
 #include <vector>
@@ -11,10 +12,12 @@ namespace grainflow {
 
 /// Two particles that overlap, and by how much.
 struct Overlap {
-  std::uint64_t id_a = 0;
+  std::uint64_t id_a = 0;  ///< the smaller id
   std::uint64_t id_b = 0;
   double depth_m = 0;  ///< r_a + r_b - |x_a - x_b|
   double smaller_radius_m = 0;
+  std::size_t index_a = 0;  ///< where id_a is in the particles searched (e.g. its line in a file)
+  std::size_t index_b = 0;
   double fraction() const { return depth_m / smaller_radius_m; }  ///< of the smaller radius
 };
 

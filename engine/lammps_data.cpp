@@ -26,7 +26,8 @@ std::string strip_comment(const std::string& line) {
 
 class DataReader {
  public:
-  explicit DataReader(const std::filesystem::path& path) : path_(path.string()), in_(path) {
+  DataReader(const std::filesystem::path& path, std::vector<int>* atom_lines)
+      : path_(path.string()), in_(path), atom_lines_(atom_lines) {
     std::error_code ec;
     if (!std::filesystem::is_regular_file(path, ec))
       throw InputError(path_ + ": cannot read the particle data file: no such file");
@@ -97,6 +98,7 @@ class DataReader {
       const std::string s = strip_comment(raw);
       if (s.empty()) continue;
       out.push_back(parse_atom(s));
+      if (atom_lines_) atom_lines_->push_back(line_);
       if (!ids.insert(out.back().id).second)
         fail("atom id " + std::to_string(out.back().id) + " appears twice");
     }
@@ -181,12 +183,15 @@ class DataReader {
 
   std::string path_;
   std::ifstream in_;
+  std::vector<int>* atom_lines_;  // null, or each atom's line as it is read
   int line_ = 0;
 };
 }  // namespace
 
-std::vector<ParticleSpec> read_lammps_data(const std::filesystem::path& path) {
-  return DataReader(path).read();
+std::vector<ParticleSpec> read_lammps_data(const std::filesystem::path& path,
+                                           std::vector<int>* atom_lines) {
+  if (atom_lines) atom_lines->clear();
+  return DataReader(path, atom_lines).read();
 }
 
 }  // namespace grainflow

@@ -12,6 +12,9 @@ namespace grainflow {
 /// every atom once, in any order; without it particles start at rest). Throws InputError naming
 /// FILE:LINE on anything else: a missing or short section, a malformed line, a repeated or
 /// unknown id, a non-positive diameter or density, or a section this reader does not take.
-std::vector<ParticleSpec> read_lammps_data(const std::filesystem::path& path);
+/// With `atom_lines`, also each atom's line in the file (1-based, in the same order), so that a
+/// later check can say where a particle it refuses is.
+std::vector<ParticleSpec> read_lammps_data(const std::filesystem::path& path,
+                                           std::vector<int>* atom_lines = nullptr);
 
 }  // namespace grainflow

@@ -22,11 +22,13 @@ std::string percent(double fraction) {
   return buf.data();
 }
 
-std::string describe(const Overlap& o) {
+// `lines`: each particle's line in its file (read_lammps_data), so that the pair can be found.
+std::string describe(const Overlap& o, const std::vector<int>& lines) {
   std::array<char, 64> depth{};
   std::snprintf(depth.data(), depth.size(), "%.4g m", o.depth_m);
-  return "atoms " + std::to_string(o.id_a) + " and " + std::to_string(o.id_b) + " overlap by " +
-         depth.data() + ", " + percent(o.fraction()) + " of the smaller radius";
+  return "atoms " + std::to_string(o.id_a) + " (line " + std::to_string(lines.at(o.index_a)) +
+         ") and " + std::to_string(o.id_b) + " (line " + std::to_string(lines.at(o.index_b)) +
+         ") overlap by " + depth.data() + ", " + percent(o.fraction()) + " of the smaller radius";
 }
 
 // Sites keep this far from the region's faces, so no jittered sphere sticks out of it.
@@ -92,7 +94,8 @@ void assign_layers(std::vector<ParticleSpec>& particles, int layers) {
 
 // A file's particles must be the ones the case describes: its sizes set the time step check
 // and the contact grid, its density the material.
-void check_file_particles(const CaseConfig& config, const std::vector<ParticleSpec>& particles) {
+void check_file_particles(const CaseConfig& config, const std::vector<ParticleSpec>& particles,
+                          const std::vector<int>& lines) {
   const ParticleSourceConfig& s = config.particles;
   const std::string file = s.data_file;
   if (std::ssize(particles) != s.count)
@@ -116,8 +119,9 @@ void check_file_particles(const CaseConfig& config, const std::vector<ParticleSp
   }
   const std::optional<Overlap> deepest = deepest_overlap(particles);
   if (deepest && deepest->fraction() > s.max_initial_overlap)
-    throw InputError(config.source_path + ": particles.max_initial_overlap: " + describe(*deepest) +
-                     ", in " + file + "; expected at most " + percent(s.max_initial_overlap) +
+    throw InputError(config.source_path + ": particles.max_initial_overlap: " + file + ": " +
+                     describe(*deepest, lines) + "; expected at most " +
+                     percent(s.max_initial_overlap) +
                      " (move them apart, or raise particles.max_initial_overlap)");
 }
 }  // namespace
@@ -125,9 +129,10 @@ void check_file_particles(const CaseConfig& config, const std::vector<ParticleSp
 std::string initial_overlap_note(const CaseConfig& config) {
   const ParticleSourceConfig& s = config.particles;
   if (s.source != ParticleSource::kFile) return "";
-  const std::optional<Overlap> deepest = deepest_overlap(read_lammps_data(s.data_file));
+  std::vector<int> lines;
+  const std::optional<Overlap> deepest = deepest_overlap(read_lammps_data(s.data_file, &lines));
   if (!deepest) return s.data_file + ": no two atoms overlap";
-  return s.data_file + ": deepest overlap: " + describe(*deepest) +
+  return s.data_file + ": deepest overlap: " + describe(*deepest, lines) +
          ", within particles.max_initial_overlap = " + percent(s.max_initial_overlap);
 }
 
@@ -137,15 +142,17 @@ std::vector<ParticleSpec> generate_particles(const CaseConfig& config) {
     case ParticleSource::kLattice:
       particles = lattice_particles(config);
       break;
-    case ParticleSource::kFile:
+    case ParticleSource::kFile: {
+      std::vector<int> lines;
       try {
-        particles = read_lammps_data(config.particles.data_file);
+        particles = read_lammps_data(config.particles.data_file, &lines);
       } catch (const InputError& e) {
         throw InputError(config.source_path + ": particles.file: " + e.what());
       }
-      check_file_particles(config, particles);
+      check_file_particles(config, particles, lines);
       for (ParticleSpec& p : particles) p.density_kg_m3 = config.particle_material.density_kg_m3;
       break;
+    }
     case ParticleSource::kReferenceHopper:
       try {
         particles = reference_hopper_lattice(config.particles.count,

@@ -122,9 +122,24 @@ Saved read_newest(const std::filesystem::path& dir, MPI_Comm comm, std::ostream&
       (skipped.empty() ? " (no checkpoint*.h5 or filled.h5 there)" : " (skipped " + skipped + ")"));
 }
 
+// Particles from a file may overlap within particles.max_initial_overlap: a run says how deep,
+// as `grainflow check` does. Rank 0 reads the file again (it has left memory by now); a failure
+// there stops every rank.
+void log_initial_overlap(const CaseConfig& config, MPI_Comm comm, std::ostream& log) {
+  std::string note;
+  comm::collectively(comm, [&] {
+    if (is_root(comm)) note = initial_overlap_note(config);
+  });
+  if (!note.empty()) log << note << std::endl;
+}
+
 Start begin_run(const CaseConfig& config, const std::optional<std::filesystem::path>& restart,
                 MPI_Comm comm, std::ostream& log) {
-  if (!restart) return Start{make_simulation(config, comm), std::nullopt, {}};
+  if (!restart) {
+    Start start{make_simulation(config, comm), std::nullopt, {}};
+    log_initial_overlap(config, comm, log);
+    return start;
+  }
   const bool dir =
       comm::broadcast(is_root(comm) && std::filesystem::is_directory(*restart), 0, comm) != 0;
   return restart_simulation(

@@ -41,7 +41,7 @@ set_tests_properties(cli_check_prints_pair_parameters PROPERTIES LABELS unit TIM
 add_test(NAME cli_check_prints_deepest_overlap
   COMMAND ${CMAKE_COMMAND} -DGRAINFLOW=$<TARGET_FILE:grainflow> -DMODE=prints
           -DCASE=${PROJECT_SOURCE_DIR}/tests/data/run_cases/particles_overlap_within_bound.toml
-          "-DEXPECT=overlap_1_percent.data: deepest overlap: atoms 1 and 2 overlap by 1e-05 m, 1 % of the smaller radius, within particles.max_initial_overlap = 5 %"
+          "-DEXPECT=overlap_1_percent.data: deepest overlap: atoms 1 (line 12) and 2 (line 13) overlap by 1e-05 m, 1 % of the smaller radius, within particles.max_initial_overlap = 5 %"
           -P ${check_driver})
 set_tests_properties(cli_check_prints_deepest_overlap PROPERTIES LABELS unit TIMEOUT 60)
 
@@ -52,6 +52,14 @@ add_test(NAME cli_run_writes_summary
   COMMAND ${CMAKE_COMMAND} -DGRAINFLOW=$<TARGET_FILE:grainflow> -DMODE=summary
           -DCASE=${run_cases}/tiny_drop.toml -DOUT=${CMAKE_CURRENT_BINARY_DIR}/tiny_drop
           -P ${run_driver})
+# `grainflow run` reports the deepest overlap of a particle file at its start, as `check` does.
+add_test(NAME cli_run_prints_deepest_overlap
+  COMMAND ${CMAKE_COMMAND} -DGRAINFLOW=$<TARGET_FILE:grainflow> -DMODE=summary
+          -DCASE=${run_cases}/particles_overlap_within_bound.toml
+          -DOUT=${CMAKE_CURRENT_BINARY_DIR}/overlap_within_bound
+          "-DEXPECT=overlap_1_percent.data: deepest overlap: atoms 1 (line 12) and 2 (line 13) overlap by 1e-05 m, 1 % of the smaller radius, within particles.max_initial_overlap = 5 %"
+          -P ${run_driver})
+set_tests_properties(cli_run_prints_deepest_overlap PROPERTIES LABELS unit TIMEOUT 120)
 add_test(NAME cli_run_stops_when_a_particle_escapes
   COMMAND ${CMAKE_COMMAND} -DGRAINFLOW=$<TARGET_FILE:grainflow> -DMODE=failure
           -DCASE=${run_cases}/escape.toml -DOUT=${CMAKE_CURRENT_BINARY_DIR}/escape

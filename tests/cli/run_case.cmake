@@ -1,7 +1,8 @@
 # End-to-end tests of `grainflow run` and of the command line. A CMake -P script:
-#   -DMODE=summary  -DCASE=f.toml -DOUT=dir [-DMAX_KE=J]  exit 0; summary.json has every field,
-#                   particles_final = particles_initial, and (if given) kinetic energy <= MAX_KE
-#                   and, for a case without [discharge], no discharge fields
+#   -DMODE=summary  -DCASE=f.toml -DOUT=dir [-DMAX_KE=J] ["-DEXPECT=text;text"]  exit 0;
+#                   summary.json has every field, particles_final = particles_initial, and (if
+#                   given) kinetic energy <= MAX_KE and stdout holds every text of EXPECT and,
+#                   for a case without [discharge], no discharge fields
 #   -DMODE=discharge -DCASE=f.toml -DOUT=dir -DMIN_MASS=kg -DMAX_MASS=kg  a case whose particles
 #                   all pass the discharge plane: discharge.csv with its header, its last row
 #                   all below; summary.json's discharged mass in [MIN_MASS, MAX_MASS], a steady
@@ -48,6 +49,9 @@ if(MODE STREQUAL "summary")
   run_grainflow(r run "${CASE}" --output "${OUT}")
   require_code(r 0 "grainflow run ${CASE}")
   require_contains("${r_out}" "particle-steps/s" "the progress output")
+  foreach(text IN LISTS EXPECT)
+    require_contains("${r_out}" "${text}" "stdout")
+  endforeach()
   file(READ "${OUT}/summary.json" json)
   foreach(key ranks particles_initial particles_final steps simulated_time_s wall_time_s
               particle_steps_per_second kinetic_energy_final_J)

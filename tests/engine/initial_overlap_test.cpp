@@ -45,6 +45,8 @@ TEST(DeepestOverlap, FindsWhatBruteForceFinds) {
       EXPECT_EQ(found->id_a, expected->id_a);
       EXPECT_EQ(found->id_b, expected->id_b);
       EXPECT_DOUBLE_EQ(found->fraction(), expected->fraction());
+      EXPECT_EQ(particles[found->index_a].id, found->id_a);
+      EXPECT_EQ(particles[found->index_b].id, found->id_b);
     }
   }
 }
@@ -60,6 +62,8 @@ TEST(DeepestOverlap, NamesThePairAndItsFractionOfTheSmallerRadius) {
   EXPECT_EQ(o->id_b, 7u);
   EXPECT_NEAR(o->depth_m, 0.5e-3, 1e-15);
   EXPECT_NEAR(o->fraction(), 0.5, 1e-12);
+  EXPECT_EQ(o->index_a, 1u);  // where each id is in the input, for its line in a file
+  EXPECT_EQ(o->index_b, 0u);
   EXPECT_FALSE(deepest_overlap({p[0], p[2]}));
   EXPECT_FALSE(deepest_overlap({p[0]}));
 }

@@ -23,6 +23,17 @@ TEST(LammpsData, WithoutVelocitiesParticlesStartAtRest) {
   EXPECT_EQ(atoms[1].position, Vec3(0.005, 0.0, 0.05));
 }
 
+TEST(LammpsData, GivesEachAtomsLineInTheFile) {
+  // Atoms 3, 2, then a comment line, then 1: lines count as in the file, comments included.
+  std::vector<int> lines = {99};  // cleared first
+  const std::vector<ParticleSpec> atoms =
+      read_lammps_data(kParticles / "overlap_99_percent.data", &lines);
+  ASSERT_EQ(atoms.size(), 3u);
+  EXPECT_EQ(atoms[0].id, 3u);
+  EXPECT_EQ(atoms[2].id, 1u);
+  EXPECT_EQ(lines, (std::vector<int>{12, 13, 15}));
+}
+
 TEST(LammpsData, VelocitiesAreMappedOntoTheAtomsById) {
   const std::vector<ParticleSpec> atoms =
       read_lammps_data(kParticles / "three_atoms_velocities.data");
