@@ -18,7 +18,8 @@ if(GRAINFLOW_INSITU)
     catalyst_channels.cpp
     movie.cpp
     offscreen_display.cpp
-    program_path.cpp)
+    program_path.cpp
+    vtk_error_capture.cpp)
   target_link_libraries(grainflow_insitu
     PUBLIC grainflow_engine
     PRIVATE grainflow_catalyst_deps VTK::PythonInterpreter)

@@ -28,6 +28,7 @@
 #include "insitu/catalyst_channels.hpp"
 #include "insitu/movie.hpp"
 #include "insitu/offscreen_display.hpp"
+#include "insitu/vtk_error_capture.hpp"
 
 #ifndef GRAINFLOW_RENDER_BACKEND
 #define GRAINFLOW_RENDER_BACKEND "X"
@@ -51,13 +52,78 @@ constexpr int kMovieFps = 10;
 // load) in an environment variable that C++ reads back, with the script's deepest line in the
 // traceback, and prints only that first traceback. Python runs with PYTHONINSPECT set, so that a
 // script's sys.exit (SystemExit) reaches the hook too instead of ending the process.
+//
+// A file a script could not write is a failed write (exit 1), not a script error: ParaView's
+// coprocessing module only prints "ERROR: Cannot make directory for FILE" and skips the
+// output, and a script's own open() raises OSError. Both are recorded in a second variable,
+// and so is the file ParaView is writing (SaveScreenshot, a writer proxy's UpdatePipeline),
+// for VTK errors that do not name it ("Ran out of disk space; deleting file(s) already
+// written").
 constexpr const char* kErrorVariable = "GRAINFLOW_PIPELINE_ERROR";
+constexpr const char* kWriteErrorVariable = "GRAINFLOW_WRITE_ERROR";
+constexpr const char* kWritingVariable = "GRAINFLOW_WRITING";
 constexpr const char* kScriptVariable = "GRAINFLOW_PIPELINE_SCRIPT";
 constexpr const char* kErrorHook = R"py(
+import builtins as _grainflow_builtins, errno as _grainflow_errno
 import os as _grainflow_os, sys as _grainflow_sys
+# Errors only a write meets (a missing file or a denied one may be a read).
+_GRAINFLOW_WRITE_ERRNOS = {_grainflow_errno.ENOSPC, _grainflow_errno.EROFS,
+                           _grainflow_errno.EDQUOT, _grainflow_errno.EFBIG, _grainflow_errno.EIO}
+def _grainflow_write_failed(text):
+    _grainflow_os.environ.setdefault("GRAINFLOW_WRITE_ERROR", text)
+def _grainflow_coprocessing_print(*args, **kwargs):
+    text = " ".join(str(a) for a in args)
+    if text.startswith("ERROR: "):
+        _grainflow_write_failed(text[len("ERROR: "):])
+    _grainflow_builtins.print(*args, **kwargs)
+def _grainflow_writing(call, name_of):
+    def wrapper(*args, **kwargs):
+        env = _grainflow_os.environ
+        try:
+            env["GRAINFLOW_WRITING"] = str(name_of(*args, **kwargs) or "")
+        except Exception:
+            env.pop("GRAINFLOW_WRITING", None)
+        try:
+            return call(*args, **kwargs)
+        finally:
+            env.pop("GRAINFLOW_WRITING", None)
+    wrapper._grainflow = True
+    return wrapper
+def _grainflow_writer_file(proxy, *args, **kwargs):
+    return proxy.FileName if proxy.GetProperty("FileName") is not None else ""
+def _grainflow_update_writer(update):
+    # VTK's XML writers leave an empty file on a full disk and say nothing: rank 0 (which
+    # writes a parallel writer's summary file and a serial writer's only one) looks.
+    def wrapper(proxy, *args, **kwargs):
+        result = update(proxy, *args, **kwargs)
+        name = str(_grainflow_writer_file(proxy) or "")
+        if name and _grainflow_is_root() and _grainflow_os.path.isfile(name) \
+                and _grainflow_os.path.getsize(name) == 0:
+            _grainflow_write_failed("cannot write %s: the writer left it empty (is the disk full?)"
+                                    % name)
+        return result
+    return wrapper
+def _grainflow_is_root():
+    from vtkmodules.vtkParallelCore import vtkMultiProcessController
+    controller = vtkMultiProcessController.GetGlobalController()
+    return controller is None or controller.GetLocalProcessId() == 0
+def _grainflow_watch_writes():
+    # ParaView's modules as the script has imported them: done before every call, as cheaply.
+    modules = _grainflow_sys.modules
+    cp = modules.get("paraview.coprocessing")
+    if cp is not None and getattr(cp, "print", None) is not _grainflow_coprocessing_print:
+        cp.print = _grainflow_coprocessing_print
+    simple = modules.get("paraview.simple")
+    if simple is not None and not hasattr(simple.SaveScreenshot, "_grainflow"):
+        simple.SaveScreenshot = _grainflow_writing(simple.SaveScreenshot,
+                                                   lambda filename, *a, **k: filename)
+    sm = modules.get("paraview.servermanager")
+    if sm is not None and not hasattr(sm.SourceProxy.UpdatePipeline, "_grainflow"):
+        sm.SourceProxy.UpdatePipeline = _grainflow_writing(
+            _grainflow_update_writer(sm.SourceProxy.UpdatePipeline), _grainflow_writer_file)
 def _grainflow_excepthook(kind, value, tb, _previous=_grainflow_sys.excepthook):
     env = _grainflow_os.environ
-    if "GRAINFLOW_PIPELINE_ERROR" in env:
+    if "GRAINFLOW_PIPELINE_ERROR" in env or "GRAINFLOW_WRITE_ERROR" in env:
         return
     path = env.get("GRAINFLOW_PIPELINE_SCRIPT", "")
     script = _grainflow_os.path.basename(path)
@@ -73,6 +139,13 @@ def _grainflow_excepthook(kind, value, tb, _previous=_grainflow_sys.excepthook):
         walk = walk.tb_next
     if kind is SystemExit:
         text = "the script called sys.exit(%r)" % (value.code,)
+    elif issubclass(kind, OSError) and value.errno in _GRAINFLOW_WRITE_ERRNOS:
+        # A failed write() or close() names no file: then the script's line says where.
+        text = "cannot write %s: %s" % (value.filename or "a file", value.strerror)
+        if line is not None:
+            text += " (%s, line %d)" % (script, line)
+        _grainflow_write_failed(text)
+        return
     else:
         text = "%s: %s" % (kind.__name__, value)
     if line is not None:
@@ -153,6 +226,13 @@ std::string last_python_error() {
                                                          : error + " (Python's traceback is above)";
 }
 
+// The output the last call into a script could not write, named (a write error the hook
+// recorded, or the first error VTK reported during the call), or empty.
+std::string last_write_error(const VtkErrorCapture& vtk) {
+  if (const char* e = std::getenv(kWriteErrorVariable)) return e;
+  return vtk.first_error();
+}
+
 // Before a call into `script`: no error yet, and the hook knows which file's lines to report.
 // Set through Python's os.environ (Python reads the environment once, at start-up); the path
 // goes in as hex, so that no character of it needs quoting.
@@ -165,8 +245,9 @@ void before_call(const fs::path& script) {
   }
   const std::string code = std::string("import os as _grainflow_os\n") +
                            "_grainflow_os.environ.pop('" + kErrorVariable + "', None)\n" +
+                           "_grainflow_os.environ.pop('" + kWriteErrorVariable + "', None)\n" +
                            "_grainflow_os.environ['" + kScriptVariable + "'] = bytes.fromhex('" +
-                           hex + "').decode()\n";
+                           hex + "').decode()\n" + "_grainflow_watch_writes()\n";
   vtkPythonInterpreter::RunSimpleString(code.c_str());
 }
 
@@ -207,7 +288,8 @@ struct CatalystAdaptor::Impl {
   void finish();
   void report(double movies_s, const std::vector<std::string>& movie_lines);
   std::string context() const { return config.source_path + ": [insitu]"; }
-  void fail_together(int my_failed, const std::string& my_error, const std::string& when);
+  void fail_together(int my_failed, const std::string& my_error, const std::string& when,
+                     int exit_code = kExitBadInput);
 
   const CaseConfig& config;
   InsituConfig insitu;
@@ -245,14 +327,14 @@ struct CatalystAdaptor::Impl {
 };
 
 // Collective: when any rank's script failed (my_failed is its index, or -1), every rank stops
-// with the first failing rank's message, as bad input (exit 2).
+// with the first failing rank's message and exit code: bad input (exit 2) for a script's error,
+// a run failure (exit 1) for output it could not write.
 void CatalystAdaptor::Impl::fail_together(int my_failed, const std::string& my_error,
-                                          const std::string& when) {
+                                          const std::string& when, int exit_code) {
   comm::Failure mine;
   if (my_failed >= 0) {
     const PipelineRun& p = pipelines[static_cast<std::size_t>(my_failed)];
-    mine = {kExitBadInput,
-            context() + " pipeline " + p.script.string() + " " + when + ": " + my_error};
+    mine = {exit_code, context() + " pipeline " + p.script.string() + " " + when + ": " + my_error};
   }
   comm::throw_together(mine, comm);
 }
@@ -402,6 +484,7 @@ void CatalystAdaptor::Impl::output(const SimulationView& v, bool force) {
   std::vector<double> status(3 * n, 0.0);
   std::string error;
   int failed = -1;  // the first pipeline that failed here
+  bool write_failed = false;
   {
     WorkingDirectory in_output(out);
     for (std::size_t i = 0; i < n; ++i) {
@@ -411,15 +494,23 @@ void CatalystAdaptor::Impl::output(const SimulationView& v, bool force) {
       if (!force && !p.pipeline->RequestDataDescription(description)) continue;
       before_call(p.script);
       const double start = wall_time_s();
-      const int done = p.pipeline->CoProcess(description);
+      int done = 0;
+      std::string write_error;
+      {
+        const VtkErrorCapture vtk(kWritingVariable);
+        done = p.pipeline->CoProcess(description);
+        write_error = last_write_error(vtk);
+      }
       status[i] = 1;
       status[2 * n + i] = wall_time_s() - start;
       std::string e = last_python_error();
       if (e.empty() && !done) e = "its CoProcess reported a failure";
-      if (!e.empty()) {
+      if (!e.empty() || !write_error.empty()) {
         status[n + i] = 1;
-        if (error.empty()) {
-          error = e;
+        if (failed < 0) {
+          // A script's own error first: a failed write may only follow from it.
+          write_failed = e.empty();
+          error = write_failed ? write_error : e;
           failed = static_cast<int>(i);
         }
       }
@@ -429,8 +520,9 @@ void CatalystAdaptor::Impl::output(const SimulationView& v, bool force) {
                 comm);
   if (std::any_of(status.begin() + n, status.begin() + 2 * n, [](double f) { return f > 0; })) {
     std::ostringstream when;
-    when << "raised an error at step " << v.step << " (t = " << v.time_s << " s)";
-    fail_together(failed, error, when.str());
+    when << (write_failed ? "could not write its output" : "raised an error") << " at step "
+         << v.step << " (t = " << v.time_s << " s)";
+    fail_together(failed, error, when.str(), write_failed ? kExitRunFailure : kExitBadInput);
   }
   for (std::size_t i = 0; i < n; ++i) {
     if (status[i] == 0) continue;

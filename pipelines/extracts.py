@@ -41,9 +41,13 @@ def _write_pvd(channel, entries):
     lines += ["  </Collection>", "</VTKFile>", ""]
     final = os.path.join(EXTRACTS_DIR, channel + ".pvd")
     scratch = final + ".part"
-    with open(scratch, "w") as f:
-        f.write("\n".join(lines))
-    os.replace(scratch, final)  # a reader never sees a half-written index
+    try:
+        with open(scratch, "w") as f:
+            f.write("\n".join(lines))
+        os.replace(scratch, final)  # a reader never sees a half-written index
+    except OSError as error:
+        # A full disk fails the write or the close, whose error names no file: name it.
+        raise OSError(error.errno, error.strerror, error.filename or scratch) from None
 
 
 def CreateCoProcessor():

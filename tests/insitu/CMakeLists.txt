@@ -138,4 +138,17 @@ if(TARGET grainflow)
     INSITU "pipelines = [\"layers\"]|interval_steps = 3000|image_size = [320, 240]")
   grainflow_insitu_test(insitu_refuses_without_xvfb NP 2 MODE no_xvfb
     INSITU "pipelines = [\"layers\"]|interval_steps = 3000")
+  # Images and extracts that cannot be written (read-only or full tmpfs where they go) stop
+  # every rank with exit 1 and one message naming the file; skipped where mount is refused.
+  add_test(NAME insitu_failed_writes_stop_every_rank
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/write_errors.sh $<TARGET_FILE:grainflow>
+            ${MPIEXEC_EXECUTABLE} "$<$<STREQUAL:${GRAINFLOW_RENDER_BACKEND},X>:${GRAINFLOW_XVFB_RUN}>"
+            ${insitu_case} ${CMAKE_CURRENT_BINARY_DIR}/write_errors)
+  set_tests_properties(insitu_failed_writes_stop_every_rank PROPERTIES
+    LABELS insitu
+    PROCESSORS 2
+    TIMEOUT 900
+    SKIP_RETURN_CODE 77
+    ENVIRONMENT "${GRAINFLOW_INSITU_TEST_ENV}"
+    ENVIRONMENT_MODIFICATION "${GRAINFLOW_INSITU_TEST_ENV_MODIFICATION}")
 endif()

@@ -1,0 +1,69 @@
+#!/usr/bin/env bash
+# Images and extracts that cannot be written stop a 2-rank run on every rank with exit 1 and one
+# message naming the file, never a hang and never "done": a read-only file system and a full one
+# (small tmpfs) mounted where the built-in pipelines write (OUT/images, OUT/extracts). Skipped
+# (exit 77) where the test cannot mount a tmpfs.
+# Usage: write_errors.sh GRAINFLOW MPIEXEC XVFB_RUN BASE_CASE OUT  (XVFB_RUN may be "")
+set -u
+grainflow=$1 mpiexec=$2 xvfb_run=$3 base_case=$4 out=$5
+fail() { echo "FAIL: $*" >&2; exit 1; }
+unmount_all() {  # every tmpfs this test mounted under OUT, also those of an interrupted run
+  local m
+  for m in $(awk -v p="$out/" 'index($2, p) == 1 {print $2}' /proc/mounts | sort -r); do
+    umount "$m"
+  done
+}
+unmount_all
+trap unmount_all EXIT
+rm -rf "$out" && mkdir -p "$out"
+
+# mount_tmpfs DIR OPTIONS, or skip.
+mount_tmpfs() {
+  mkdir -p "$1"
+  if ! mount -t tmpfs -o "$2" tmpfs "$1" 2> "$out/mount.log"; then
+    echo "SKIP: the test needs to mount a small tmpfs, and mount refused: $(cat "$out/mount.log")"
+    exit 77
+  fi
+}
+
+# case_with PIPELINES: the base case with an [insitu] table of its own (the base's is its last).
+case_with() {
+  sed '/^\[insitu\]/,$d' "$base_case"
+  printf '[insitu]\npipelines = [%s]\ninterval_steps = 1000\nimage_size = [320, 240]\n' "$1"
+}
+
+launcher=()
+[[ -n $xvfb_run ]] && launcher=("$xvfb_run" -a -s "-screen 0 1280x1024x24 -noreset")
+# expect_failure NAME PIPELINES WHERE OPTIONS FILE: with a tmpfs mounted at OUT/NAME/WHERE
+# (mount OPTIONS; "full" fills it first), the run exits 1 with one message naming FILE.
+expect_failure() {
+  local name=$1 pipelines=$2 where=$3 options=$4 file=$5
+  local run=$out/$name
+  case_with "$pipelines" > "$out/$name.toml"
+  if [[ $options == full ]]; then
+    mount_tmpfs "$run/$where" size=64k
+    dd if=/dev/zero of="$run/$where/filler" bs=4k 2> /dev/null  # until the disk is full
+  else
+    mount_tmpfs "$run/$where" "$options"
+  fi
+  timeout 300 "${launcher[@]}" "$mpiexec" --oversubscribe -np 2 "$grainflow" run \
+    "$out/$name.toml" -o "$run" > "$out/$name.log" 2>&1
+  local code=$? log
+  log=$(cat "$out/$name.log")
+  (( code != 124 )) || fail "$name: the run hung"
+  (( code == 1 )) || fail "$name: exit code $code, expected 1:"$'\n'"$log"
+  local n
+  n=$(grep -c "grainflow: run failed: .*$file" "$out/$name.log")
+  (( n == 1 )) || fail "$name: the message naming $file printed $n times:"$'\n'"$log"
+  grep -q "^done:" "$out/$name.log" && fail "$name: says done after a failed write"
+  echo "$name: $(grep "grainflow: run failed" "$out/$name.log")"
+}
+
+# Read-only: ParaView cannot make the pipeline's directory (it only printed so, and went on).
+expect_failure images_read_only '"layers"' images ro,size=64k images/layers/layers_000000.png
+expect_failure extracts_read_only '"extracts"' extracts ro,size=64k \
+  extracts/particles/particles_000000.pvtp
+# Full: the PNG writer says only "Ran out of disk space", the XML writers leave empty files.
+expect_failure images_full '"layers"' images full images/layers/layers_000000.png
+expect_failure extracts_full '"extracts"' extracts full extracts/particles/particles_000000
+echo "all failed image and extract writes reported"
