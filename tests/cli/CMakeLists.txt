@@ -138,18 +138,19 @@ add_test(NAME demo_case_fills_and_discharges
 set_tests_properties(demo_case_fills_and_discharges PROPERTIES
   LABELS validation TIMEOUT 1800 PROCESSORS 2 ENVIRONMENT "${GRAINFLOW_TEST_ENV}")
 
-# Signals: a 2-rank run signalled mid-run (SIGTERM to one rank, SIGUSR1 to mpirun) or stopped by
-# --max-wall-time writes a checkpoint and summary.json, exits 143 or 0, and its restart ends
+# Signals: a 2-rank run signalled mid-run (SIGTERM to one rank, SIGUSR1 to mpirun, SIGTERM to
+# mpirun with a raised odls_base_sigkill_timeout) or stopped by --max-wall-time writes a
+# checkpoint and summary.json, exits 143, 0 or (mpirun after SIGTERM) 1, and its restart ends
 # bit-identical to the uninterrupted run (reproducible mode).
 add_executable(checkpoint_digest checkpoint_digest.cpp)
 target_link_libraries(checkpoint_digest PRIVATE grainflow_engine)
-foreach(sig TERM USR1 WALL)
+foreach(sig TERM USR1 MPIRUN_TERM WALL)
   add_test(NAME mpi_signal_${sig}_checkpoints_and_restarts_bit_identically
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/signal_restart.sh $<TARGET_FILE:grainflow>
             $<TARGET_FILE:checkpoint_digest> ${MPIEXEC_EXECUTABLE} ${run_cases}/signal_bed.toml
             ${CMAKE_CURRENT_BINARY_DIR}/signal_${sig} ${sig})
   set_tests_properties(mpi_signal_${sig}_checkpoints_and_restarts_bit_identically PROPERTIES
-    LABELS mpi TIMEOUT 300 PROCESSORS 2 ENVIRONMENT "${GRAINFLOW_TEST_ENV}")
+    LABELS mpi TIMEOUT 600 PROCESSORS 2 ENVIRONMENT "${GRAINFLOW_TEST_ENV}")
 endforeach()
 
 # Failed writes (a full device, a full tmpfs) stop every rank with exit 1 and one message naming

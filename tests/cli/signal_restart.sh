@@ -3,17 +3,27 @@
 # exit code of its signal; restarted from the checkpoint it ends bit-identical (reproducible
 # mode) to the uninterrupted run. Usage: signal_restart.sh GRAINFLOW MPIEXEC CASE OUT SIGNAL
 #   SIGNAL: TERM (to one rank: exit 143 on every rank), USR1 (to mpirun, which forwards it to
-#   every rank: exit 0), or WALL (--max-wall-time, no signal: exit 0).
+#   every rank: exit 0), MPIRUN_TERM (SIGTERM to mpirun itself, run with a raised
+#   odls_base_sigkill_timeout as docs/checkpoint.md says), or WALL (--max-wall-time, no
+#   signal: exit 0).
 set -u
 grainflow=$1 digest=$2 mpiexec=$3 case_file=$4 out=$5 sig=$6
 fail() { echo "FAIL: $*" >&2; exit 1; }
 rm -rf "$out" && mkdir -p "$out"
-mpi() { "$mpiexec" --oversubscribe -np 2 "$@"; }
-if [[ $sig == WALL ]]; then
-  # Ten times longer (62 500 steps, several seconds), so that the limit falls mid-run however
-  # fast the machine.
-  sed 's/^end = 0.05$/end = 0.5/' "$case_file" > "$out/long.toml"
-  grep -q '^end = 0.5$' "$out/long.toml" || fail "$case_file: no 'end = 0.05' line to lengthen"
+# Open MPI 4 passes a SIGTERM on to the ranks only odls_base_sigkill_timeout seconds after it
+# got it, and kills them as long again later; the default, 1 s, may be too short to write the
+# checkpoint on a busy machine (docs/checkpoint.md).
+kill_timeout_s=2
+mpi_options=()
+[[ $sig == MPIRUN_TERM ]] && mpi_options=(--mca odls_base_sigkill_timeout $kill_timeout_s)
+mpi() { "$mpiexec" --oversubscribe "${mpi_options[@]}" -np 2 "$@"; }
+if [[ $sig == WALL || $sig == MPIRUN_TERM ]]; then
+  # Longer, so that the limit (ten times: 62 500 steps) or mpirun's delayed SIGTERM (three
+  # times) falls mid-run however fast the machine.
+  end=0.5
+  [[ $sig == MPIRUN_TERM ]] && end=0.15
+  sed "s/^end = 0.05$/end = $end/" "$case_file" > "$out/long.toml"
+  grep -q "^end = $end$" "$out/long.toml" || fail "$case_file: no 'end = 0.05' line to lengthen"
   case_file=$out/long.toml
 fi
 
@@ -45,6 +55,8 @@ if [[ $sig != WALL ]]; then
   if [[ $sig == TERM ]]; then
     rank=$(pgrep -P "$mpirun_pid" -n grainflow) || fail "no rank process under mpirun $mpirun_pid"
     kill -TERM "$rank"
+  elif [[ $sig == MPIRUN_TERM ]]; then
+    kill -TERM "$mpirun_pid"
   else
     kill -USR1 "$mpirun_pid"
   fi
@@ -53,6 +65,8 @@ wait "$launcher"
 code=$?
 expected=0
 [[ $sig == TERM ]] && expected=143
+# mpirun's own code after it was sent SIGTERM: 1, whatever the ranks returned.
+[[ $sig == MPIRUN_TERM ]] && expected=1
 cat "$out/part.log"
 (( code == expected )) || fail "exit code $code after $sig, expected $expected"
 grep -q '"interrupted": true' "$out/part/summary.json" || fail "summary.json not marked interrupted"
