@@ -9,8 +9,8 @@ if(GRAINFLOW_INSITU)
   # in-situ code links. VTK/ParaView headers stay in insitu/*.cpp (and the internal
   # catalyst_channels.hpp), never in engine/ or in catalyst_adaptor.hpp.
   include(${PROJECT_SOURCE_DIR}/cmake/GrainflowParaView.cmake)
-  # The adaptor runs a line of Python of its own (an exception hook: Catalyst does not report a
-  # script's errors).
+  # The adaptor runs Python of its own (script_errors.cpp: Catalyst reports neither a script's
+  # errors nor ParaView's failed writes).
   find_package(VTK REQUIRED COMPONENTS PythonInterpreter)
 
   add_library(grainflow_insitu STATIC
@@ -19,6 +19,7 @@ if(GRAINFLOW_INSITU)
     movie.cpp
     offscreen_display.cpp
     program_path.cpp
+    script_errors.cpp
     vtk_error_capture.cpp)
   target_link_libraries(grainflow_insitu
     PUBLIC grainflow_engine
