@@ -15,11 +15,16 @@ namespace {
 class RecordingOutputWindow : public vtkOutputWindow {
  public:
   static RecordingOutputWindow* New();
-  vtkTypeMacro(RecordingOutputWindow, vtkOutputWindow);
-
+  // vtkTypeMacro ends with its own ';', and clang-format would take the next line for its
+  // continuation.
+  // clang-format off
+  vtkTypeMacro(RecordingOutputWindow, vtkOutputWindow)
   void DisplayText(const char* text) override { next_->DisplayText(text); }
+  // clang-format on
   void DisplayErrorText(const char* text) override {
-    if (first_error_.empty() && text != nullptr) {
+    // Only vtkErrorMacro's messages: ParaView sends Python's stderr here too (a warning, or the
+    // "--- Logging error ---" of its own log handler), which is no failure.
+    if (first_error_.empty() && text != nullptr && is_vtk_error(text)) {
       first_error_ = vtk_error_line(text);
       const char* file = std::getenv(writing_variable_);
       if (file != nullptr && file[0] != '\0' && first_error_.find(file) == std::string::npos)
@@ -49,10 +54,14 @@ vtkStandardNewMacro(RecordingOutputWindow);
 
 }  // namespace
 
+bool is_vtk_error(const std::string& text) {
+  return text.starts_with(kVtkErrorPrefix);
+}
+
 std::string vtk_error_line(const std::string& text) {
   std::string line = text;
   // The first line is VTK's source location ("ERROR: In …, line N").
-  if (line.starts_with("ERROR: In ")) {
+  if (is_vtk_error(line)) {
     const std::size_t end = line.find('\n');
     line = end == std::string::npos ? std::string() : line.substr(end + 1);
   }

@@ -29,6 +29,12 @@ class VtkErrorCapture {
   std::unique_ptr<Impl> impl_;
 };
 
+/// How vtkErrorMacro's text begins (vtkOutputWindowDisplayErrorText).
+inline constexpr const char* kVtkErrorPrefix = "ERROR: In ";
+/// Whether `text`, handed to an output window as an error, is vtkErrorMacro's (ParaView hands
+/// Python's stderr to the output window as errors too).
+bool is_vtk_error(const std::string& text);
+
 /// VTK's error text ("ERROR: In FILE.cxx, line N\nvtkClass (0x…): message\n\n") as one line,
 /// "vtkClass: message", without the source location and object address.
 std::string vtk_error_line(const std::string& text);
