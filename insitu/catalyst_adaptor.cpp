@@ -28,6 +28,8 @@
 #include "insitu/catalyst_channels.hpp"
 #include "insitu/movie.hpp"
 #include "insitu/offscreen_display.hpp"
+#include "insitu/script_errors.hpp"
+#include "insitu/vtk_error_capture.hpp"
 
 #ifndef GRAINFLOW_RENDER_BACKEND
 #define GRAINFLOW_RENDER_BACKEND "X"
@@ -43,61 +45,6 @@ namespace fs = std::filesystem;
 
 constexpr const char* kBuiltins[] = {"layers", "decomposition", "extracts"};
 constexpr int kMovieFps = 10;
-
-// Neither vtkCPPythonPipeline::CreateAndInitializePipeline nor a pipeline's CoProcess reports a
-// Python exception raised by the script (both return success; ParaView 5.11). Python prints
-// every such exception through sys.excepthook, so a hook records the first one of each call into
-// a script (the later ones follow from it: ParaView's own code calling a module that failed to
-// load) in an environment variable that C++ reads back, with the script's deepest line in the
-// traceback, and prints only that first traceback. Python runs with PYTHONINSPECT set, so that a
-// script's sys.exit (SystemExit) reaches the hook too instead of ending the process.
-constexpr const char* kErrorVariable = "GRAINFLOW_PIPELINE_ERROR";
-constexpr const char* kScriptVariable = "GRAINFLOW_PIPELINE_SCRIPT";
-constexpr const char* kErrorHook = R"py(
-import os as _grainflow_os, sys as _grainflow_sys
-def _grainflow_excepthook(kind, value, tb, _previous=_grainflow_sys.excepthook):
-    env = _grainflow_os.environ
-    if "GRAINFLOW_PIPELINE_ERROR" in env:
-        return
-    path = env.get("GRAINFLOW_PIPELINE_SCRIPT", "")
-    script = _grainflow_os.path.basename(path)
-    line, walk = None, tb
-    while walk is not None:
-        # ParaView compiles the script's text, under its file name, after a newline: one line
-        # more than in the file. A frame of the file itself (a later import) has its path.
-        name = walk.tb_frame.f_code.co_filename
-        if name == path:
-            line = walk.tb_lineno
-        elif name == script:
-            line = walk.tb_lineno - 1
-        walk = walk.tb_next
-    if kind is SystemExit:
-        text = "the script called sys.exit(%r)" % (value.code,)
-    else:
-        text = "%s: %s" % (kind.__name__, value)
-    if line is not None:
-        text += " (%s, line %d)" % (script, line)
-    env["GRAINFLOW_PIPELINE_ERROR"] = text
-    if kind is not SystemExit:
-        _previous(kind, value, tb)
-_grainflow_sys.excepthook = _grainflow_excepthook
-)py";
-// Compiles the script before ParaView imports it: a syntax error is then reported with its own
-// line (ParaView's import wrapper shifts it by one) and without the second traceback of the
-// wrapper's next statement.
-constexpr const char* kSyntaxCheck = R"py(
-import os as _grainflow_os
-try:
-    _grainflow_path = _grainflow_os.environ["GRAINFLOW_PIPELINE_SCRIPT"]
-    with open(_grainflow_path, "rb") as _grainflow_file:
-        compile(_grainflow_file.read(), _grainflow_path, "exec")
-except SyntaxError as _grainflow_error:
-    _grainflow_os.environ["GRAINFLOW_PIPELINE_ERROR"] = "%s: %s (%s, line %s)" % (
-        type(_grainflow_error).__name__, _grainflow_error.msg,
-        _grainflow_os.path.basename(_grainflow_path), _grainflow_error.lineno)
-except OSError as _grainflow_error:
-    _grainflow_os.environ["GRAINFLOW_PIPELINE_ERROR"] = "cannot read it: %s" % _grainflow_error
-)py";
 
 using comm::wall_time_s;
 
@@ -144,40 +91,6 @@ class WorkingDirectory {
   fs::path previous_;
 };
 
-// The error the hook recorded in the last call into a script, with where its traceback is.
-std::string last_python_error() {
-  const char* e = std::getenv(kErrorVariable);
-  if (e == nullptr) return {};
-  const std::string error = e;
-  return error.starts_with("the script called sys.exit") ? error
-                                                         : error + " (Python's traceback is above)";
-}
-
-// Before a call into `script`: no error yet, and the hook knows which file's lines to report.
-// Set through Python's os.environ (Python reads the environment once, at start-up); the path
-// goes in as hex, so that no character of it needs quoting.
-void before_call(const fs::path& script) {
-  std::string hex;
-  for (const unsigned char c : script.string()) {
-    constexpr char kDigits[] = "0123456789abcdef";
-    hex += kDigits[c >> 4];
-    hex += kDigits[c & 15];
-  }
-  const std::string code = std::string("import os as _grainflow_os\n") +
-                           "_grainflow_os.environ.pop('" + kErrorVariable + "', None)\n" +
-                           "_grainflow_os.environ['" + kScriptVariable + "'] = bytes.fromhex('" +
-                           hex + "').decode()\n";
-  vtkPythonInterpreter::RunSimpleString(code.c_str());
-}
-
-// A syntax error in `script`, or empty.
-std::string syntax_error(const fs::path& script) {
-  before_call(script);
-  vtkPythonInterpreter::RunSimpleString(kSyntaxCheck);
-  const char* e = std::getenv(kErrorVariable);
-  return e != nullptr ? std::string(e) : std::string();
-}
-
 }  // namespace
 
 /// One pipeline script and what it cost.
@@ -207,7 +120,8 @@ struct CatalystAdaptor::Impl {
   void finish();
   void report(double movies_s, const std::vector<std::string>& movie_lines);
   std::string context() const { return config.source_path + ": [insitu]"; }
-  void fail_together(int my_failed, const std::string& my_error, const std::string& when);
+  void fail_together(int my_failed, const std::string& my_error, const std::string& when,
+                     int exit_code = kExitBadInput);
 
   const CaseConfig& config;
   InsituConfig insitu;
@@ -245,14 +159,14 @@ struct CatalystAdaptor::Impl {
 };
 
 // Collective: when any rank's script failed (my_failed is its index, or -1), every rank stops
-// with the first failing rank's message, as bad input (exit 2).
+// with the first failing rank's message and exit code: bad input (exit 2) for a script's error,
+// a run failure (exit 1) for output it could not write.
 void CatalystAdaptor::Impl::fail_together(int my_failed, const std::string& my_error,
-                                          const std::string& when) {
+                                          const std::string& when, int exit_code) {
   comm::Failure mine;
   if (my_failed >= 0) {
     const PipelineRun& p = pipelines[static_cast<std::size_t>(my_failed)];
-    mine = {kExitBadInput,
-            context() + " pipeline " + p.script.string() + " " + when + ": " + my_error};
+    mine = {exit_code, context() + " pipeline " + p.script.string() + " " + when + ": " + my_error};
   }
   comm::throw_together(mine, comm);
 }
@@ -309,12 +223,12 @@ void CatalystAdaptor::Impl::start() {
   vtkLogger::SetStderrVerbosity(vtkLogger::VERBOSITY_WARNING);
   opaque_comm = std::make_unique<vtkMPICommunicatorOpaqueComm>(&comm);
   processor = vtkSmartPointer<vtkCPProcessor>::New();
-  // Inspect mode makes a script's SystemExit an exception like any other (see kErrorHook).
+  // Inspect mode makes a script's SystemExit an exception like any other (see script_errors.cpp).
   setenv("PYTHONINSPECT", "1", 1);
   int ok = processor->Initialize(*opaque_comm, out.c_str()) != 0 ? 1 : 0;
   if (ok) ok = vtkPythonInterpreter::Initialize() ? 1 : 0;
   unsetenv("PYTHONINSPECT");
-  if (ok) ok = vtkPythonInterpreter::RunSimpleString(kErrorHook) == 0 ? 1 : 0;
+  if (ok) ok = install_script_error_hook() ? 1 : 0;
   if (comm::any(!ok, comm))
     throw RunError("in-situ: ParaView Catalyst or its Python could not be initialised");
 
@@ -324,14 +238,14 @@ void CatalystAdaptor::Impl::start() {
   std::string error;
   for (std::size_t i = 0; i < pipelines.size() && mine == none; ++i) {
     PipelineRun& p = pipelines[i];
-    error = syntax_error(p.script);
+    error = script_syntax_error(p.script);
     if (!error.empty()) {
       mine = static_cast<int>(i);
       break;
     }
-    before_call(p.script);
+    before_script_call(p.script);
     p.pipeline = vtkCPPythonPipeline::CreateAndInitializePipeline(p.script.c_str());
-    error = last_python_error();
+    error = last_script_error();
     if (!p.pipeline && error.empty()) error = "ParaView could not create a pipeline from it";
     if (!error.empty()) mine = static_cast<int>(i);
   }
@@ -402,6 +316,7 @@ void CatalystAdaptor::Impl::output(const SimulationView& v, bool force) {
   std::vector<double> status(3 * n, 0.0);
   std::string error;
   int failed = -1;  // the first pipeline that failed here
+  bool write_failed = false;
   {
     WorkingDirectory in_output(out);
     for (std::size_t i = 0; i < n; ++i) {
@@ -409,17 +324,25 @@ void CatalystAdaptor::Impl::output(const SimulationView& v, bool force) {
       for (unsigned k = 0; k < description->GetNumberOfInputDescriptions(); ++k)
         description->GetInputDescription(k)->Reset();
       if (!force && !p.pipeline->RequestDataDescription(description)) continue;
-      before_call(p.script);
+      before_script_call(p.script);
       const double start = wall_time_s();
-      const int done = p.pipeline->CoProcess(description);
+      int done = 0;
+      std::string write_error;
+      {
+        const VtkErrorCapture vtk(kWritingFileVariable);
+        done = p.pipeline->CoProcess(description);
+        write_error = last_write_error(vtk);
+      }
       status[i] = 1;
       status[2 * n + i] = wall_time_s() - start;
-      std::string e = last_python_error();
+      std::string e = last_script_error();
       if (e.empty() && !done) e = "its CoProcess reported a failure";
-      if (!e.empty()) {
+      if (!e.empty() || !write_error.empty()) {
         status[n + i] = 1;
-        if (error.empty()) {
-          error = e;
+        if (failed < 0) {
+          // A script's own error first: a failed write may only follow from it.
+          write_failed = e.empty();
+          error = write_failed ? write_error : e;
           failed = static_cast<int>(i);
         }
       }
@@ -429,8 +352,9 @@ void CatalystAdaptor::Impl::output(const SimulationView& v, bool force) {
                 comm);
   if (std::any_of(status.begin() + n, status.begin() + 2 * n, [](double f) { return f > 0; })) {
     std::ostringstream when;
-    when << "raised an error at step " << v.step << " (t = " << v.time_s << " s)";
-    fail_together(failed, error, when.str());
+    when << (write_failed ? "could not write its output" : "raised an error") << " at step "
+         << v.step << " (t = " << v.time_s << " s)";
+    fail_together(failed, error, when.str(), write_failed ? kExitRunFailure : kExitBadInput);
   }
   for (std::size_t i = 0; i < n; ++i) {
     if (status[i] == 0) continue;
