@@ -1,4 +1,4 @@
-// Chung & Ooi (2011, Granular Matter 13:643-656) Tests 1, 2, 3, 4 and 7 against their analytic
+// Chung & Ooi (2011, Granular Matter 13:643-656) Tests 1, 2, 3, 4, 7 and 8 against their analytic
 // results. Each reads its case file under tests/data/validation_cases (the engine's reader and
 // particle sources: a data file with a Velocities section, or a lattice with initial_velocity)
 // and steps the engine's Simulation, measuring the contact step by step. The expected values are
@@ -12,7 +12,13 @@
 //     for every tangential model; the Coulomb bound on the tangential impulse below that;
 //   Test 7 (normal impact with spin): rigid-body sliding, v_t' = mu (1 + e) v_n, w' = w0 -
 //     5 mu (1 + e) v_n / (2 R) (signs with w0), when |R w0| >= 7/2 mu (1 + e) v_n, for every
-//     tangential model; the Coulomb bound on the tangential impulse below that.
+//     tangential model; the Coulomb bound on the tangential impulse below that;
+//   Test 8 (impact at constant v_n and v_t with spin): rigid-body sliding with the initial slip
+//     c0 = v_t - R w0 of either sign, v_t' = v_t - mu (1 + e) v_n sgn c0, w' = w0 + 5 mu (1 + e)
+//     v_n / (2 R) sgn c0, when |c0| >= 7/2 mu (1 + e) v_n; for every spin the angular momentum
+//     balance I dw = -m int (R - d) f dt with m dv = int f dt, so |dw + 5 dv / (2 R)| <=
+//     5/2 d_max mu (1 + e) v_n / R^2 (d_max: Hertz's elastic maximum overlap); the Coulomb bound
+//     and the sign of the tangential impulse below the sliding limit.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -270,6 +276,56 @@ TEST(ChungOoiTest7, SpinningSphereSlidesAsARigidBodyForEveryTangentialModel) {
         EXPECT_LE(std::abs(p.v[i].x()), impulse * (1 + 1e-9)) << what << ": Coulomb bound";
         EXPECT_GT(p.v[i].x() * w0, 0) << what << ": friction pulls along the spin";
       }
+    }
+  }
+}
+
+// ---- Test 8: v_n = 3.9 m/s, v_t = 2 m/s, spin -4000 to 4000 rad/s. ----
+TEST(ChungOoiTest8, SpinAgainstAndAlongTheSlideForEveryTangentialModel) {
+  for (const TangentialModel model : kModels) {
+    std::unique_ptr<Simulation> sim;
+    CaseConfig c;
+    const std::vector<ParticleSpec> specs = run_to_end("chung_ooi_test8", model, sim, c);
+    const double mu = *c.contacts.wall_friction, e = *c.contacts.wall_restitution;
+    const ParticleStore& p = sim->particles();
+    const MaterialConfig &mp = c.particle_material, &mw = c.wall_material;
+    const double e_star = 1 / ((1 - mp.poisson_ratio * mp.poisson_ratio) / mp.youngs_modulus_pa +
+                               (1 - mw.poisson_ratio * mw.poisson_ratio) / mw.youngs_modulus_pa);
+    for (const ParticleSpec& s : specs) {
+      const std::size_t i = index_of(p, s.id);
+      const double v_t = s.velocity.x(), v_n = -s.velocity.z(), r = s.radius_m;
+      const double w0 = s.angular_velocity.y();
+      const double mass = s.density_kg_m3 * 4.0 / 3.0 * std::numbers::pi * r * r * r;
+      const double arm_shortening = Hertz{mass, r, e_star, v_n}.max_overlap() / r;
+      const double impulse = mu * (1 + e) * v_n;  // the largest tangential impulse per unit mass
+      const double slip = v_t - r * w0;           // of the contact point, before the impact
+      const double sliding_spin = 2.5 * impulse / r;
+      const std::string what = "w0 = " + std::to_string(w0) +
+                               " rad/s (R w0 / v_t = " + std::to_string(r * w0 / v_t) +
+                               "), model " + std::to_string(static_cast<int>(model));
+      ASSERT_GT(p.x[i].z(), r) << what << ": still touching";
+      EXPECT_NEAR(p.v[i].z() / v_n, e, 1e-3) << what;
+      const double dv = p.v[i].x() - v_t, dw = p.w[i].y() - w0;
+      // I dw = -m int (R - d) f dt (I = 2/5 m R^2): friction f, at the contact point R - d from
+      // the centre, is the only torque; m dv = int f dt and int |f| dt <= the sliding impulse
+      // (1 % for the pulling tail of the normal force, docs/theory.md).
+      EXPECT_NEAR(dw, -2.5 * dv / r, 1.01 * arm_shortening * sliding_spin)
+          << what << ": angular momentum, torque arm at most " << arm_shortening << " R shorter";
+      const double sign = slip > 0 ? 1.0 : -1.0;
+      if (std::abs(slip) >= 1.2 * 3.5 * impulse) {  // slides throughout, with a margin
+        EXPECT_NEAR(dv, -sign * impulse, 0.01 * impulse) << what;
+        EXPECT_NEAR(dw, sign * sliding_spin, 0.01 * sliding_spin) << what;
+      } else {
+        EXPECT_LE(std::abs(dv), impulse * (1 + 1e-9)) << what << ": Coulomb bound";
+        if (slip != 0) {
+          EXPECT_LT(dv * slip, 0) << what << ": friction opposes the slip";
+        }
+      }
+      std::printf(
+          "Test 8 (model %d): R w0/v_t = %+.3f: v_t'/v_t = %.4f, w' = %.1f rad/s, "
+          "contact point v_t' - R w' = %+.4f m/s (before %+.4f)\n",
+          static_cast<int>(model), r * w0 / v_t, p.v[i].x() / v_t, p.w[i].y(),
+          p.v[i].x() - r * p.w[i].y(), slip);
     }
   }
 }
