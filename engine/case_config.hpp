@@ -31,13 +31,29 @@ enum class TangentialModel {
   kMindlinRescaleForce,  ///< incremental, F scaled by a/a_old on unloading (mindlin_rescale/force)
 };
 
+/// Rolling resistance of every contact (docs/theory.md, "Rolling resistance"). With kEpsd2 each
+/// contact keeps a second Vec3 of history, the rolling spring's torque (N m).
+enum class RollingModel {
+  kNone,   ///< no rolling torque (the default; the benchmarks have none)
+  kEpsd2,  ///< elastic-plastic spring (LIGGGHTS rolling_friction epsd2)
+};
+
 /// The contact laws' choices that are not properties of one material.
 struct ContactsConfig {
   TangentialModel tangential = TangentialModel::kHistory;
+  RollingModel rolling = RollingModel::kNone;
+  double rolling_friction = 0;  ///< mu_r of the particle-particle pair (kEpsd2 only)
   /// Particle–wall pair; absent: the mean of materials.particle and materials.wall.
   std::optional<double> wall_restitution;
   std::optional<double> wall_friction;
+  /// Particle–wall mu_r; absent: rolling_friction.
+  std::optional<double> wall_rolling_friction;
 };
+
+/// Vec3s of history each contact keeps: the tangential spring, and the rolling spring if any.
+inline int history_width(const ContactsConfig& c) {
+  return c.rolling == RollingModel::kNone ? 1 : 2;
+}
 
 /// A finite planar convex polygon wall; `remove_at_s` makes it a gate that vanishes then.
 struct WallConfig {

@@ -1,5 +1,6 @@
 #include "engine/case_reader_materials.hpp"
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -36,9 +37,23 @@ ContactsConfig read_contacts(const TableReader& t) {
       t.get_optional("tangential",
                      Text{{"history", "mindlin_force", "mindlin_rescale", "mindlin_rescale_force"}})
           .value_or("history"));
-  if (const auto wall = t.optional_table("particle_wall", {"restitution", "friction"})) {
+  k.rolling = t.get_optional("rolling", Text{{"none", "epsd2"}}).value_or("none") == "epsd2"
+                  ? RollingModel::kEpsd2
+                  : RollingModel::kNone;
+  // The coefficient is required with the model and refused without it: either way round, the
+  // case would not run what its author meant.
+  const bool rolling = k.rolling != RollingModel::kNone;
+  if (rolling)
+    k.rolling_friction = t.get("rolling_friction", Number{kNonNegative});
+  else if (t.find("rolling_friction"))
+    t.field("rolling_friction").fail("needs contacts.rolling = \"epsd2\"");
+  if (const auto wall =
+          t.optional_table("particle_wall", {"restitution", "friction", "rolling_friction"})) {
     k.wall_restitution = wall->get_optional("restitution", Number{kRestitution});
     k.wall_friction = wall->get_optional("friction", Number{kNonNegative});
+    if (!rolling && wall->find("rolling_friction"))
+      wall->field("rolling_friction").fail("needs contacts.rolling = \"epsd2\"");
+    k.wall_rolling_friction = wall->get_optional("rolling_friction", Number{kNonNegative});
   }
   return k;
 }
@@ -50,7 +65,8 @@ void read_materials(const TableReader& top, CaseConfig& c) {
                                                   "restitution", "friction"};
   c.particle_material = read_material(materials.table("particle", material_keys));
   c.wall_material = read_material(materials.table("wall", material_keys));
-  if (const auto contacts = top.optional_table("contacts", {"tangential", "particle_wall"}))
+  if (const auto contacts = top.optional_table(
+          "contacts", {"tangential", "rolling", "rolling_friction", "particle_wall"}))
     c.contacts = read_contacts(*contacts);
 }
 

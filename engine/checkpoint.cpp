@@ -159,6 +159,11 @@ std::uint64_t meta_hash(const CheckpointMeta& m) {
     h = mix(h, p.wall_pair_restitution);
     h = mix(h, p.wall_pair_friction);
   }
+  if (m.version >= 3) {
+    h = mix(h, static_cast<std::uint64_t>(p.rolling));
+    h = mix(h, p.rolling_friction);
+    h = mix(h, p.wall_pair_rolling_friction);
+  }
   return h;
 }
 
@@ -222,6 +227,9 @@ void write_meta(hid_t root, const CheckpointMeta& m, std::uint64_t checksum) {
   write_string(root, "tangential_model", tangential_model_name(p.tangential));
   write_double(root, "wall_pair_restitution", p.wall_pair_restitution);
   write_double(root, "wall_pair_friction", p.wall_pair_friction);
+  write_string(root, "rolling_model", rolling_model_name(p.rolling));
+  write_double(root, "rolling_friction", p.rolling_friction);
+  write_double(root, "wall_pair_rolling_friction", p.wall_pair_rolling_friction);
   write_uint64(root, "checksum", checksum);
 }
 
@@ -235,6 +243,14 @@ TangentialModel read_tangential(const AttributeReader& r) {
     if (name == tangential_model_name(m)) return m;
   throw Refusal(std::string(kReading) + "attribute 'tangential_model' is '" + name +
                 "', which names no tangential model");
+}
+
+RollingModel read_rolling(const AttributeReader& r) {
+  const std::string name = r.text("rolling_model");
+  for (const RollingModel m : {RollingModel::kNone, RollingModel::kEpsd2})
+    if (name == rolling_model_name(m)) return m;
+  throw Refusal(std::string(kReading) + "attribute 'rolling_model' is '" + name +
+                "', which names no rolling model");
 }
 
 CheckpointMeta read_meta(const AttributeReader& r, std::int64_t version) {
@@ -271,6 +287,11 @@ CheckpointMeta read_meta(const AttributeReader& r, std::int64_t version) {
     p.wall_pair_restitution = 0.5 * (p.particle_material.restitution + p.wall_material.restitution);
     p.wall_pair_friction = 0.5 * (p.particle_material.friction + p.wall_material.friction);
   }
+  if (version >= 3) {
+    p.rolling = read_rolling(r);
+    p.rolling_friction = r.number("rolling_friction");
+    p.wall_pair_rolling_friction = r.number("wall_pair_rolling_friction");
+  }
   return m;
 }
 
@@ -305,12 +326,14 @@ Rows share_of(hsize_t total, MPI_Comm comm) {
 
 // The size of a checkpoint file of n particles and m springs: the arrays, with room for HDF5's
 // metadata.
-std::uint64_t estimated_bytes(std::uint64_t n, std::uint64_t m) {
+std::uint64_t estimated_bytes(std::uint64_t n, std::uint64_t m, int width) {
   std::uint64_t per_particle = sizeof(std::uint8_t);  // contacts/count
   for_each_field(kCheckpoint, [&](const auto& field) {
     per_particle += sizeof(typename std::decay_t<decltype(field)>::value_type);
   });
-  const std::uint64_t data = n * per_particle + m * (sizeof(std::uint64_t) + sizeof(Vec3));
+  const std::uint64_t data =
+      n * per_particle +
+      m * (sizeof(std::uint64_t) + static_cast<std::uint64_t>(width) * sizeof(Vec3));
   return data + data / 50 + (std::uint64_t{1} << 18);
 }
 
@@ -358,18 +381,27 @@ void write_checkpoint(const std::filesystem::path& path, CheckpointMeta meta,
     throw std::logic_error("write_checkpoint: the ranks passed different CheckpointMeta");
   const std::uint64_t checksum = meta_hash(meta) + sum_all(local_particle_hash(store), comm);
 
-  // The history, flattened in particle order.
+  // The history, flattened in particle order; the rolling springs in a dataset of their own,
+  // so that the tangential one keeps the layout of files without rolling resistance.
+  const bool rolling = store.history.width() == 2;
+  if (rolling != (meta.parameters.rolling != RollingModel::kNone))
+    throw std::logic_error(
+        "write_checkpoint: the history's width does not match the rolling model");
   std::vector<std::uint8_t> counts(store.n_local());
   std::vector<std::uint64_t> partners;
-  std::vector<Vec3> spring_values;
+  std::vector<Vec3> spring_values, rolling_values;
   partners.reserve(m_local);
   spring_values.reserve(m_local);
+  if (rolling) rolling_values.reserve(m_local);
   for (std::size_t i = 0; i < store.n_local(); ++i) {
     counts[i] = static_cast<std::uint8_t>(store.history.count(i));
     const auto keys = store.history.partners(i);
     const auto values = store.history.springs(i);
     partners.insert(partners.end(), keys.begin(), keys.end());
-    spring_values.insert(spring_values.end(), values.begin(), values.end());
+    for (std::size_t k = 0; k < keys.size(); ++k) {
+      spring_values.push_back(values[k * (rolling ? 2 : 1)]);
+      if (rolling) rolling_values.push_back(values[2 * k + 1]);
+    }
   }
 
   std::string error;
@@ -379,7 +411,8 @@ void write_checkpoint(const std::filesystem::path& path, CheckpointMeta meta,
     if (!fs::is_directory(parent, ec))
       error = "no directory " + parent.string();
     else
-      error = space_shortfall(parent, estimated_bytes(particles.total, springs.total));
+      error = space_shortfall(
+          parent, estimated_bytes(particles.total, springs.total, store.history.width()));
   }
   error = agree(error, comm);
   if (error.empty()) {
@@ -422,6 +455,9 @@ void write_checkpoint(const std::filesystem::path& path, CheckpointMeta meta,
                        dxpl.get(), late);
             write_rows(g.get(), "contacts/spring", "spring", spring_values.data(), springs,
                        dcpl.get(), dxpl.get(), late);
+            if (rolling)
+              write_rows(g.get(), "contacts/rolling", "rolling", rolling_values.data(), springs,
+                         dcpl.get(), dxpl.get(), late);
           }
           // Onto the disk before the rename makes it the checkpoint.
           defer(H5Fflush(h5.get(), H5F_SCOPE_GLOBAL), late, "cannot flush " + temporary.string());
@@ -480,7 +516,7 @@ CheckpointMeta read_checkpoint(const std::filesystem::path& path, ParticleStore&
   std::uint64_t stored_checksum = 0;
   Rows particles, springs;
   std::vector<std::pair<std::string, Hid>> arrays;
-  Hid counts_set, partner_set, spring_set;
+  Hid counts_set, partner_set, spring_set, rolling_set;
   refuse(attempt_together(
       [&] {
         Hid fapl = file_access(comm, kReading);
@@ -522,6 +558,10 @@ CheckpointMeta read_checkpoint(const std::filesystem::path& path, ParticleStore&
         const hsize_t m = rows_of(h5.get(), "contacts/partner");
         partner_set = open_dataset<std::uint64_t>(h5.get(), "contacts/partner", m);
         spring_set = open_dataset<Vec3>(h5.get(), "contacts/spring", m);
+        // The rolling springs are there exactly when the file says a rolling model ran.
+        if (meta.parameters.rolling != RollingModel::kNone)
+          rolling_set = open_dataset<Vec3>(h5.get(), "contacts/rolling", m);
+        loaded.history.set_width(meta.parameters.rolling != RollingModel::kNone ? 2 : 1);
         particles = share_of(n, comm);
         springs.total = m;
       },
@@ -557,10 +597,23 @@ CheckpointMeta read_checkpoint(const std::filesystem::path& path, ParticleStore&
         std::vector<Vec3> values(springs.count, Vec3::Zero());
         read_rows(partner_set.get(), "contacts/partner", partners.data(), springs, dxpl.get());
         read_rows(spring_set.get(), "contacts/spring", values.data(), springs, dxpl.get());
+        const auto width = static_cast<std::size_t>(loaded.history.width());
+        if (width == 2) {
+          // Interleaved as the history holds them: tangential, rolling, tangential, ...
+          std::vector<Vec3> rolling_values(springs.count, Vec3::Zero());
+          read_rows(rolling_set.get(), "contacts/rolling", rolling_values.data(), springs,
+                    dxpl.get());
+          std::vector<Vec3> both(2 * springs.count, Vec3::Zero());
+          for (std::size_t k = 0; k < springs.count; ++k) {
+            both[2 * k] = values[k];
+            both[2 * k + 1] = rolling_values[k];
+          }
+          values.swap(both);
+        }
         std::size_t first = 0;
         for (std::size_t i = 0; i < counts.size(); ++i) {
           loaded.history.set(i, std::span(partners).subspan(first, counts[i]),
-                             std::span(values).subspan(first, counts[i]));
+                             std::span(values).subspan(width * first, width * counts[i]));
           first += counts[i];
         }
         local_hash = local_particle_hash(loaded);
@@ -575,6 +628,7 @@ CheckpointMeta read_checkpoint(const std::filesystem::path& path, ParticleStore&
   counts_set.reset();
   partner_set.reset();
   spring_set.reset();
+  rolling_set.reset();
   h5.reset();
   store = std::move(loaded);
   return meta;

@@ -15,9 +15,10 @@
 namespace grainflow {
 
 /// Bumped whenever the file layout changes; other versions are refused, never guessed at.
-inline constexpr int kCheckpointVersion = 2;
+inline constexpr int kCheckpointVersion = 3;
 /// Version 1 had no contact-model attributes: it is read as the tangential "history" model with
 /// the particle-wall pair at the mean of the two materials, what grainflow then always ran.
+/// Versions 1 and 2 had no rolling resistance: they are read as rolling "none".
 inline constexpr int kOldestReadableCheckpointVersion = 1;
 
 /// The case values that the stored state depends on: a restart under different ones would
@@ -30,6 +31,9 @@ struct CheckpointParameters {
   TangentialModel tangential = TangentialModel::kHistory;  ///< the springs' meaning depends on it
   double wall_pair_restitution = 0;                        ///< of the particle-wall pair in use
   double wall_pair_friction = 0;
+  RollingModel rolling = RollingModel::kNone;  ///< with a rolling model, contacts/rolling exists
+  double rolling_friction = 0;                 ///< mu_r of the particle-particle pair
+  double wall_pair_rolling_friction = 0;
   Vec3 gravity = Vec3::Zero();
   Vec3 domain_min = Vec3::Zero();
   Vec3 domain_max = Vec3::Zero();

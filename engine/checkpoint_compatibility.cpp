@@ -28,6 +28,9 @@ CheckpointParameters parameters_of(const CaseConfig& config) {
   const PairMaterial wall = wall_pair(config);
   p.wall_pair_restitution = wall.restitution;
   p.wall_pair_friction = wall.friction;
+  p.rolling = config.contacts.rolling;
+  p.rolling_friction = particle_pair(config).rolling_friction;
+  p.wall_pair_rolling_friction = wall.rolling_friction;
   return p;
 }
 
@@ -99,6 +102,12 @@ void require_compatible(const std::filesystem::path& path, const CheckpointMeta&
   number("contacts.particle_wall.restitution", saved.wall_pair_restitution,
          now.wall_pair_restitution, "");
   number("contacts.particle_wall.friction", saved.wall_pair_friction, now.wall_pair_friction, "");
+  if (saved.rolling != now.rolling)
+    refuse("contacts.rolling", std::string("\"") + rolling_model_name(saved.rolling) + "\"",
+           std::string("\"") + rolling_model_name(now.rolling) + "\"", "");
+  number("contacts.rolling_friction", saved.rolling_friction, now.rolling_friction, "");
+  number("contacts.particle_wall.rolling_friction", saved.wall_pair_rolling_friction,
+         now.wall_pair_rolling_friction, "");
 }
 
 }  // namespace grainflow

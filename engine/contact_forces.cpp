@@ -4,10 +4,12 @@
 #include <array>
 #include <cmath>
 #include <span>
+#include <stdexcept>
 #include <string>
 #include <utility>
 
 #include "engine/errors.hpp"
+#include "engine/rolling_resistance.hpp"
 
 namespace grainflow {
 
@@ -70,20 +72,43 @@ int collect_wall_touches(const ParticleStore& p, std::size_t i,
 
 ContactForces::ContactForces(HertzMindlin particle_law, HertzMindlin wall_law, Vec3 gravity,
                              const std::vector<PolygonWall>& walls)
-    : particle_law_(particle_law), wall_law_(wall_law), gravity_(gravity), walls_(walls) {}
+    : particle_law_(particle_law),
+      wall_law_(wall_law),
+      gravity_(gravity),
+      walls_(walls),
+      rolling_(particle_law.material().rolling != RollingModel::kNone) {
+  if (wall_law.material().rolling != particle_law.material().rolling)
+    throw std::logic_error("ContactForces: one rolling model for both pairs");
+}
+
+namespace {
+void require_rolling_slots(const NeighborList& list) {
+  if (list.history_width() != 2)
+    throw std::logic_error("ContactForces: rolling resistance needs a list of history width 2");
+}
+}  // namespace
 
 ContactCounts ContactForces::compute_local(ParticleStore& p, NeighborList& list, double t_s,
                                            double dt_s) const {
   add_gravity(p);
   ContactCounts counts;
-  counts.particle_pairs = add_pair_forces(p, list, list.pairs(ListPart::kLocalOnly), dt_s);
-  counts.wall = add_wall_forces(p, list, t_s, dt_s);
+  const std::span<NeighborPair> pairs = list.pairs(ListPart::kLocalOnly);
+  if (rolling_) {
+    require_rolling_slots(list);
+    counts.particle_pairs = add_pair_forces<true>(p, list, pairs, dt_s);
+    counts.wall = add_wall_forces<true>(p, list, t_s, dt_s);
+  } else {
+    counts.particle_pairs = add_pair_forces<false>(p, list, pairs, dt_s);
+    counts.wall = add_wall_forces<false>(p, list, t_s, dt_s);
+  }
   return counts;
 }
 
 std::int64_t ContactForces::add_remaining_pairs(ParticleStore& p, NeighborList& list,
                                                 double dt_s) const {
-  return add_pair_forces(p, list, list.pairs(ListPart::kRest), dt_s);
+  const std::span<NeighborPair> pairs = list.pairs(ListPart::kRest);
+  return rolling_ ? add_pair_forces<true>(p, list, pairs, dt_s)
+                  : add_pair_forces<false>(p, list, pairs, dt_s);
 }
 
 void ContactForces::add_gravity(ParticleStore& p) const {
@@ -94,6 +119,7 @@ void ContactForces::add_gravity(ParticleStore& p) const {
   }
 }
 
+template <bool kRolling>
 std::int64_t ContactForces::add_pair_forces(ParticleStore& p, NeighborList& list,
                                             std::span<NeighborPair> pairs, double dt_s) const {
   const std::size_t n_local = p.n_local();
@@ -137,22 +163,30 @@ std::int64_t ContactForces::add_pair_forces(ParticleStore& p, NeighborList& list
     const ContactForce f = particle_law_.evaluate(c, list.spring(pair.slot), dt_s);
     const Vec3 f_ij = f.total(c.normal);
     const Vec3 n_x_ft = c.normal.cross(f.tangential);
+    [[maybe_unused]] Vec3 rolling_i;  // the rolling torque on i; j receives its negative
+    if constexpr (kRolling)
+      rolling_i = epsd2_rolling_torque(
+          c.normal, w[i] - w[j], f.tangential_stiffness_n_m, f.normal_n, c.effective_radius_m,
+          particle_law_.material().rolling_friction, list.rolling_spring(pair.slot), dt_s);
     // A pair across a subdomain boundary is counted where its owner (the smaller id) is local.
     if (i < n_local) {
       force[i] += f_ij;
       torque[i] -= arm_i * n_x_ft;
+      if constexpr (kRolling) torque[i] += rolling_i;
       ++contacts[i];
       ++owned_pairs;
     }
     if (j < n_local) {
       force[j] -= f_ij;
       torque[j] -= arm_j * n_x_ft;
+      if constexpr (kRolling) torque[j] -= rolling_i;
       ++contacts[j];
     }
   }
   return owned_pairs;
 }
 
+template <bool kRolling>
 std::int64_t ContactForces::add_wall_forces(ParticleStore& p, NeighborList& list, double t_s,
                                             double dt_s) const {
   std::int64_t touches_total = 0;
@@ -179,6 +213,11 @@ std::int64_t ContactForces::add_wall_forces(ParticleStore& p, NeighborList& list
       const ContactForce f = wall_law_.evaluate(c, list.spring(slot), dt_s);
       p.force[i] += f.total(c.normal);
       p.torque[i] -= dist * c.normal.cross(f.tangential);
+      // Walls do not turn: the relative rotation is the particle's; R* is its radius.
+      if constexpr (kRolling)
+        p.torque[i] += epsd2_rolling_torque(c.normal, p.w[i], f.tangential_stiffness_n_m,
+                                            f.normal_n, r, wall_law_.material().rolling_friction,
+                                            list.rolling_spring(slot), dt_s);
       ++p.contacts[i];
       ++touches_total;
     }

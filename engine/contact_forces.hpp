@@ -24,7 +24,9 @@ struct ContactCounts {
 /// across a boundary compute it, and advance their copies of its spring, identically. The
 /// pairs are summed in list order: with a list ordered by ids (reproducible mode) each
 /// particle's forces are summed in the order of its partners' ids, so trajectories do not
-/// depend on how particles are spread over ranks or ordered.
+/// depend on how particles are spread over ranks or ordered. With rolling resistance (the laws'
+/// PairMaterial::rolling; the list's slots then hold a rolling spring too) each contact adds
+/// the epsd2 rolling torque (engine/rolling_resistance).
 class ContactForces {
  public:
   ContactForces(HertzMindlin particle_law, HertzMindlin wall_law, Vec3 gravity,
@@ -38,14 +40,18 @@ class ContactForces {
 
  private:
   void add_gravity(ParticleStore& p) const;
+  // kRolling: a compile-time choice, so that the loop without rolling resistance stays as it was.
+  template <bool kRolling>
   std::int64_t add_pair_forces(ParticleStore& p, NeighborList& list, std::span<NeighborPair> pairs,
                                double dt_s) const;
+  template <bool kRolling>
   std::int64_t add_wall_forces(ParticleStore& p, NeighborList& list, double t_s, double dt_s) const;
 
   HertzMindlin particle_law_;
   HertzMindlin wall_law_;
   Vec3 gravity_;
   const std::vector<PolygonWall>& walls_;
+  bool rolling_;
 };
 
 }  // namespace grainflow

@@ -11,9 +11,17 @@
 namespace grainflow {
 
 namespace {
-constexpr std::size_t kEntryBytes = sizeof(std::uint64_t) + sizeof(Vec3);
 static_assert(sizeof(Vec3) == 3 * sizeof(double), "springs are copied as packed doubles");
 }  // namespace
+
+void ContactHistory::set_width(int width) {
+  if (width == width_) return;
+  if (width < 1 || width > kMaxWidth)
+    throw std::logic_error("ContactHistory::set_width: width must be 1 or 2");
+  if (live_ != 0 || !partner_.empty())
+    throw std::logic_error("ContactHistory::set_width: entries exist");
+  width_ = width;
+}
 
 void ContactHistory::resize(std::size_t n) {
   for (std::size_t i = n; i < count_.size(); ++i) live_ -= count_[i];
@@ -24,7 +32,7 @@ void ContactHistory::resize(std::size_t n) {
 const Vec3* ContactHistory::find(std::size_t i, std::uint64_t partner) const {
   const std::uint32_t s = start_[i];
   for (std::uint32_t k = s; k < s + count_[i]; ++k)
-    if (partner_[k] == partner) return &spring_[k];
+    if (partner_[k] == partner) return &spring_[spring_index(k)];
   return nullptr;
 }
 
@@ -46,7 +54,7 @@ std::uint32_t ContactHistory::reserve_run(std::size_t i, std::size_t n) {
   start_[i] = static_cast<std::uint32_t>(partner_.size());
   count_[i] = static_cast<std::uint8_t>(n);
   partner_.resize(partner_.size() + n);
-  spring_.resize(spring_.size() + n, Vec3::Zero());
+  spring_.resize(spring_.size() + spring_index(n), Vec3::Zero());
   return start_[i];
 }
 
@@ -54,12 +62,14 @@ void ContactHistory::compact() {
   std::vector<std::uint64_t> partners;
   std::vector<Vec3> springs;
   partners.reserve(live_ + live_ / 4);
-  springs.reserve(live_ + live_ / 4);
+  springs.reserve(spring_index(live_ + live_ / 4));
   for (std::size_t i = 0; i < count_.size(); ++i) {
     const std::uint32_t s = start_[i];
     start_[i] = static_cast<std::uint32_t>(partners.size());
     partners.insert(partners.end(), partner_.begin() + s, partner_.begin() + s + count_[i]);
-    springs.insert(springs.end(), spring_.begin() + s, spring_.begin() + s + count_[i]);
+    const auto first = spring_.begin() + static_cast<std::ptrdiff_t>(spring_index(s));
+    springs.insert(springs.end(), first,
+                   first + static_cast<std::ptrdiff_t>(spring_index(count_[i])));
   }
   partner_.swap(partners);
   spring_.swap(springs);
@@ -67,15 +77,18 @@ void ContactHistory::compact() {
 
 void ContactHistory::set(std::size_t i, std::span<const std::uint64_t> partners,
                          std::span<const Vec3> springs) {
-  if (springs.size() != partners.size())
-    throw std::logic_error("ContactHistory::set: partners and springs differ in length");
+  if (springs.size() != spring_index(partners.size()))
+    throw std::logic_error("ContactHistory::set: not width() springs per partner");
   const std::uint32_t s = reserve_run(i, partners.size());
   std::copy(partners.begin(), partners.end(), partner_.begin() + s);
-  std::copy(springs.begin(), springs.end(), spring_.begin() + s);
+  std::copy(springs.begin(), springs.end(),
+            spring_.begin() + static_cast<std::ptrdiff_t>(spring_index(s)));
 }
 
 void ContactHistory::copy_particle(std::size_t dst, const ContactHistory& from, std::size_t src) {
   if (&from == this && dst == src) return;
+  if (from.width_ != width_)
+    throw std::logic_error("ContactHistory::copy_particle: histories of different widths");
   // Copied out first: the source run may move when the destination's grows.
   const std::vector<std::uint64_t> partners(from.partners(src).begin(), from.partners(src).end());
   const std::vector<Vec3> springs(from.springs(src).begin(), from.springs(src).end());
@@ -108,9 +121,9 @@ void ContactHistory::assign_counts(std::span<const std::uint32_t> counts) {
   // Room for the histories that migrants and ghosts bring before the next build, so that the
   // flat arrays do not double.
   partner_.reserve(total + total / 4 + 64);
-  spring_.reserve(total + total / 4 + 64);
+  spring_.reserve(spring_index(total + total / 4 + 64));
   partner_.assign(total, 0);
-  spring_.assign(total, Vec3::Zero());
+  spring_.assign(spring_index(total), Vec3::Zero());
   live_ = total;
 }
 
@@ -149,7 +162,7 @@ std::size_t ContactHistory::packed_size(std::size_t i, bool particles_only) cons
     n = 0;
     for (const std::uint64_t key : partners(i)) n += (key & kWallKeyBit) == 0;
   }
-  return 1 + n * kEntryBytes;
+  return 1 + n * entry_bytes();
 }
 
 std::size_t ContactHistory::pack(std::size_t i, std::byte* out, bool particles_only) const {
@@ -159,16 +172,17 @@ std::size_t ContactHistory::pack(std::size_t i, std::byte* out, bool particles_o
   std::size_t kept = 0;
   for (std::size_t k = 0; k < keys.size(); ++k) kept += !particles_only || !(keys[k] & kWallKeyBit);
   std::byte* spring_out = key_out + kept * sizeof(std::uint64_t);
+  const std::size_t spring_bytes = spring_index(sizeof(Vec3));
   for (std::size_t k = 0; k < keys.size(); ++k) {
     if (particles_only && (keys[k] & kWallKeyBit)) continue;
     std::memcpy(key_out, &keys[k], sizeof(std::uint64_t));
-    std::memcpy(spring_out, values[k].data(), sizeof(Vec3));
+    std::memcpy(spring_out, values[spring_index(k)].data(), spring_bytes);
     key_out += sizeof(std::uint64_t);
-    spring_out += sizeof(Vec3);
+    spring_out += spring_bytes;
   }
   const auto count = static_cast<std::uint8_t>(kept);
   std::memcpy(out, &count, 1);
-  return 1 + kept * kEntryBytes;
+  return 1 + kept * entry_bytes();
 }
 
 std::size_t ContactHistory::unpack(std::size_t i, const std::byte* in) {
@@ -178,8 +192,9 @@ std::size_t ContactHistory::unpack(std::size_t i, const std::byte* in) {
   const std::size_t n = count;
   if (n == 0) return 1;
   std::memcpy(&partner_[s], in + 1, n * sizeof(std::uint64_t));
-  std::memcpy(spring_[s].data(), in + 1 + n * sizeof(std::uint64_t), n * sizeof(Vec3));
-  return 1 + n * kEntryBytes;
+  std::memcpy(spring_[spring_index(s)].data(), in + 1 + n * sizeof(std::uint64_t),
+              spring_index(n) * sizeof(Vec3));
+  return 1 + n * entry_bytes();
 }
 
 std::size_t ContactHistory::memory_bytes() const {

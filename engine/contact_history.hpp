@@ -22,9 +22,16 @@ inline constexpr std::uint64_t wall_key(std::size_t wall_index) {
 /// move between ranks or are saved. Each particle's entries are one contiguous run of a flat
 /// array, sized to the contacts it has (no fixed slot count): a particle whose run grows is
 /// moved to the end, and the array is compacted when more than half of it is stale.
+/// Each entry holds width() Vec3s: the tangential spring, then (with rolling resistance) the
+/// rolling spring, so that a case without rolling keeps no byte for it.
 class ContactHistory {
  public:
   static constexpr int kMaxEntries = 255;  ///< entries one particle may own (a message byte)
+  static constexpr int kMaxWidth = 2;
+
+  /// Vec3s per entry, 1 (the default) or 2. Throws std::logic_error once entries exist.
+  void set_width(int width);
+  int width() const { return width_; }
 
   /// Particles past the old size start with no entries.
   void resize(std::size_t n_particles);
@@ -38,13 +45,14 @@ class ContactHistory {
   std::span<const std::uint64_t> partners(std::size_t i) const {
     return {partner_.data() + start_[i], count_[i]};
   }
+  /// Entry k's springs are [k width(), (k + 1) width()).
   std::span<const Vec3> springs(std::size_t i) const {
-    return {spring_.data() + start_[i], count_[i]};
+    return {spring_.data() + spring_index(start_[i]), spring_index(count_[i])};
   }
-  /// The spring particle i holds for this partner, or nullptr.
+  /// The width() springs particle i holds for this partner, or nullptr.
   const Vec3* find(std::size_t i, std::uint64_t partner) const;
 
-  /// Replaces particle i's entries. Throws RunError past kMaxEntries.
+  /// Replaces particle i's entries (width() springs each). Throws RunError past kMaxEntries.
   void set(std::size_t i, std::span<const std::uint64_t> partners, std::span<const Vec3> springs);
   /// Copies particle src's entries onto particle dst.
   void copy_particle(std::size_t dst, const ContactHistory& from, std::size_t src);
@@ -56,14 +64,17 @@ class ContactHistory {
   std::span<std::uint64_t> partners_to_fill(std::size_t i) {
     return {partner_.data() + start_[i], count_[i]};
   }
-  std::span<Vec3> springs_to_fill(std::size_t i) { return {spring_.data() + start_[i], count_[i]}; }
+  std::span<Vec3> springs_to_fill(std::size_t i) {
+    return {spring_.data() + spring_index(start_[i]), spring_index(count_[i])};
+  }
   /// Keeps the particles with keep[i] != 0 (one flag per particle), in their order.
   void remove(std::span<const std::uint8_t> keep);
   /// New particle k holds old particle order[k]'s entries (order: a permutation).
   void permute(std::span<const std::size_t> order);
 
   /// Bytes `pack` writes for particle i: a count byte, then 8 bytes per partner key and 24 per
-  /// spring. With particles_only, wall entries are left out (ghosts do not carry them).
+  /// spring (width() per entry). With particles_only, wall entries are left out (ghosts do not
+  /// carry them).
   std::size_t packed_size(std::size_t i, bool particles_only) const;
   /// Serialises particle i's entries into out (at least packed_size bytes); returns bytes written.
   std::size_t pack(std::size_t i, std::byte* out, bool particles_only) const;
@@ -74,14 +85,19 @@ class ContactHistory {
   std::size_t memory_bytes() const;
 
  private:
+  std::size_t spring_index(std::size_t entry) const {
+    return entry * static_cast<std::size_t>(width_);
+  }
+  std::size_t entry_bytes() const { return sizeof(std::uint64_t) + spring_index(sizeof(Vec3)); }
   std::uint32_t reserve_run(std::size_t i, std::size_t n);
   void compact();
 
   std::vector<std::uint32_t> start_;    // per particle: first entry in the flat arrays
   std::vector<std::uint8_t> count_;     // per particle
   std::vector<std::uint64_t> partner_;  // flat, runs of particles, some stale
-  std::vector<Vec3> spring_;
-  std::size_t live_ = 0;  // entries in use (the rest of the flat arrays is stale)
+  std::vector<Vec3> spring_;            // width_ per entry
+  std::size_t live_ = 0;                // entries in use (the rest of the flat arrays is stale)
+  int width_ = 1;
 };
 
 }  // namespace grainflow

@@ -21,6 +21,7 @@ struct ContactKinematics {
 struct ContactForce {
   double normal_n;  ///< along `normal`; may be negative (attractive) at the end of a contact
   Vec3 tangential;  ///< N, in the tangent plane
+  double tangential_stiffness_n_m;  ///< k_t this step, which the rolling spring scales
   Vec3 total(const Vec3& normal) const { return normal_n * normal + tangential; }
 };
 
@@ -86,6 +87,7 @@ inline ContactForce HertzMindlin::evaluate(const ContactKinematics& c, Vec3& spr
   const Vec3 v_t = c.relative_velocity - v_n * n;
   ContactForce f;
   f.normal_n = k_n * c.overlap_m - g_n * v_n;
+  f.tangential_stiffness_n_m = k_t;
 
   // Mindlin–Deresiewicz: a shrinking contact area carries proportionally less tangential load.
   if (rescales_) spring *= unloading_radius_ratio(c.overlap_m, v_n, dt_s);

@@ -30,6 +30,8 @@ PairMaterial combine(const MaterialConfig& a, const MaterialConfig& b) {
 PairMaterial particle_pair(const CaseConfig& config) {
   PairMaterial p = combine(config.particle_material, config.particle_material);
   p.tangential = config.contacts.tangential;
+  p.rolling = config.contacts.rolling;
+  p.rolling_friction = config.contacts.rolling_friction;
   return p;
 }
 
@@ -41,6 +43,9 @@ PairMaterial wall_pair(const CaseConfig& config) {
   }
   if (config.contacts.wall_friction) p.friction = *config.contacts.wall_friction;
   p.tangential = config.contacts.tangential;
+  p.rolling = config.contacts.rolling;
+  p.rolling_friction =
+      config.contacts.wall_rolling_friction.value_or(config.contacts.rolling_friction);
   return p;
 }
 
@@ -58,15 +63,26 @@ std::string tangential_model_name(TangentialModel model) {
   return "unknown";
 }
 
+std::string rolling_model_name(RollingModel model) {
+  return model == RollingModel::kEpsd2 ? "epsd2" : "none";
+}
+
 std::string describe_pairs(const CaseConfig& config) {
   const auto line = [](const char* name, const PairMaterial& p) {
-    std::array<char, 256> buf{};
+    std::array<char, 384> buf{};
     std::snprintf(buf.data(), buf.size(),
                   "%s: E* = %.6g Pa, G* = %.6g Pa, e = %.6g, mu = %.6g, beta = %.6g, "
-                  "tangential = %s\n",
+                  "tangential = %s, rolling = %s",
                   name, p.effective_youngs_pa, p.effective_shear_pa, p.restitution, p.friction,
-                  p.beta, tangential_model_name(p.tangential).c_str());
-    return std::string(buf.data());
+                  p.beta, tangential_model_name(p.tangential).c_str(),
+                  rolling_model_name(p.rolling).c_str());
+    std::string text(buf.data());
+    if (p.rolling == RollingModel::kEpsd2) {
+      std::snprintf(buf.data(), buf.size(), ", mu_r = %.6g (k_r = k_t R*^2, |M_r| <= mu_r R* F_n)",
+                    p.rolling_friction);
+      text += buf.data();
+    }
+    return text + "\n";
   };
   const char* wall_source = config.contacts.wall_restitution || config.contacts.wall_friction
                                 ? "particle-wall ([contacts.particle_wall]; a key left out is the "

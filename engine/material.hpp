@@ -14,6 +14,8 @@ struct PairMaterial {
   double beta = 0;                 ///< ln e / sqrt(ln^2 e + pi^2); 0 for e = 1
   double friction = 0;             ///< Coulomb coefficient of the pair
   TangentialModel tangential = TangentialModel::kHistory;
+  RollingModel rolling = RollingModel::kNone;
+  double rolling_friction = 0;  ///< mu_r: the rolling torque is at most mu_r R* F_n
 };
 
 /// Combines two materials; friction and restitution of a pair are taken as the mean of the two,
@@ -30,7 +32,10 @@ PairMaterial wall_pair(const CaseConfig& config);
 /// The case-file name of a tangential model ("history", "mindlin_force", ...).
 std::string tangential_model_name(TangentialModel model);
 
-/// One line per pair with the parameters the contact laws use (E*, G*, e, mu, beta, model),
+/// The case-file name of a rolling model ("none", "epsd2").
+std::string rolling_model_name(RollingModel model);
+
+/// One line per pair with the parameters the contact laws use (E*, G*, e, mu, beta, models, mu_r),
 /// for `grainflow check`.
 std::string describe_pairs(const CaseConfig& config);
 

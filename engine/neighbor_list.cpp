@@ -39,10 +39,11 @@ void sort_by_ids(std::vector<NeighborPair>& pairs, const ParticleStore& p) {
 }  // namespace
 
 std::int32_t NeighborList::new_spring() {
-  if (springs_.size() >= static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max()))
+  const std::size_t slots = springs_.size() / static_cast<std::size_t>(width_);
+  if (slots >= static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max()))
     throw std::length_error("NeighborList: more than 2^31 springs on one rank");
-  springs_.push_back(Vec3::Zero());
-  return static_cast<std::int32_t>(springs_.size() - 1);
+  springs_.resize(springs_.size() + static_cast<std::size_t>(width_), Vec3::Zero());
+  return static_cast<std::int32_t>(slots);
 }
 
 std::int32_t NeighborList::spring_from(const ContactHistory& h, std::size_t owner,
@@ -50,7 +51,7 @@ std::int32_t NeighborList::spring_from(const ContactHistory& h, std::size_t owne
   const Vec3* s = h.find(owner, partner);
   if (!s) return kNoSpring;
   const std::int32_t slot = new_spring();
-  springs_[static_cast<std::size_t>(slot)] = *s;
+  std::copy(s, s + width_, springs_.begin() + static_cast<std::ptrdiff_t>(first_of(slot)));
   return slot;
 }
 
@@ -58,6 +59,8 @@ void NeighborList::build(ParticleStore& p, CellGrid& grid, const WallIndex& wall
                          const std::vector<PolygonWall>& walls, double t_s, bool by_ids) {
   if (p.size() > std::numeric_limits<std::uint32_t>::max())
     throw std::length_error("NeighborList: more than 2^32 particles on one rank");
+  if (p.history.width() != width_)
+    throw std::logic_error("NeighborList::build: the history's width is not the list's");
   n_local_ = p.n_local();
   const std::size_t springs_before = springs_.size();
   springs_.clear();
@@ -127,10 +130,12 @@ void NeighborList::store_history(ParticleStore& p) const {
       count[i] += wall_candidates_[c].slot != kNoSpring;
   p.history.assign_counts(count);
   std::fill(count.begin(), count.end(), 0);  // now: entries filled so far
+  const auto width = static_cast<std::size_t>(width_);
   const auto put = [&](std::size_t i, std::uint64_t key, std::int32_t slot) {
     const std::uint32_t k = count[i]++;
     p.history.partners_to_fill(i)[k] = key;
-    p.history.springs_to_fill(i)[k] = springs_[static_cast<std::size_t>(slot)];
+    const auto first = springs_.begin() + static_cast<std::ptrdiff_t>(first_of(slot));
+    std::copy(first, first + width_, p.history.springs_to_fill(i).begin() + k * width);
   };
   for (const NeighborPair& pair : pairs_)
     if (pair.slot != kNoSpring && pair.i < n_local_) put(pair.i, p.id[pair.j], pair.slot);
@@ -145,7 +150,8 @@ void NeighborList::store_history(ParticleStore& p) const {
     for (std::size_t s = 1; s < keys.size(); ++s)
       for (std::size_t u = s; u > 0 && keys[u] < keys[u - 1]; --u) {
         std::swap(keys[u], keys[u - 1]);
-        std::swap(springs[u], springs[u - 1]);
+        std::swap_ranges(springs.begin() + u * width, springs.begin() + (u + 1) * width,
+                         springs.begin() + (u - 1) * width);
       }
   }
 }

@@ -38,10 +38,12 @@ enum class ListPart { kLocalOnly, kRest };
 /// than r_i + r_j + skin, and per local the walls closer than r + skin/2. It stays valid while
 /// no particle has moved more than skin/2 since the build. Between builds the tangential
 /// springs live in its slots: build() takes them from the owners' histories and
-/// store_history() puts them back.
+/// store_history() puts them back. A slot holds history_width Vec3s (the tangential spring,
+/// then the rolling spring if the case has one), as the histories' entries do.
 class NeighborList {
  public:
-  explicit NeighborList(double skin_m) : skin_m_(skin_m) {}
+  explicit NeighborList(double skin_m, int history_width = 1)
+      : skin_m_(skin_m), width_(history_width) {}
 
   /// Builds the lists for the store's locals and ghosts (grid binned on all of them) and moves
   /// every spring from the store's history into a slot, leaving the history empty. The pairs
@@ -68,7 +70,10 @@ class NeighborList {
   std::span<WallCandidate> walls_of(std::size_t i) {
     return {wall_candidates_.data() + wall_begin_[i], wall_begin_[i + 1] - wall_begin_[i]};
   }
-  Vec3& spring(std::int32_t slot) { return springs_[static_cast<std::size_t>(slot)]; }
+  Vec3& spring(std::int32_t slot) { return springs_[first_of(slot)]; }
+  /// The rolling spring of a slot (only with history width 2).
+  Vec3& rolling_spring(std::int32_t slot) { return springs_[first_of(slot) + 1]; }
+  int history_width() const { return width_; }
   /// A new zero spring's slot (for a contact that began since the build).
   std::int32_t new_spring();
 
@@ -77,12 +82,16 @@ class NeighborList {
   std::int64_t builds() const { return builds_; }
 
  private:
+  std::size_t first_of(std::int32_t slot) const {
+    return static_cast<std::size_t>(slot) * static_cast<std::size_t>(width_);
+  }
   void build_pairs(const ParticleStore& p, const CellGrid& grid, bool by_ids);
   void build_walls(const ParticleStore& p, const CellGrid& grid, const WallIndex& wall_index,
                    const std::vector<PolygonWall>& walls, double t_s);
   std::int32_t spring_from(const ContactHistory& h, std::size_t owner, std::uint64_t partner);
 
   double skin_m_;
+  int width_;
   bool built_ = false;
   std::int64_t builds_ = 0;
   std::size_t n_local_ = 0;
@@ -90,7 +99,7 @@ class NeighborList {
   std::size_t local_only_pairs_ = 0;       // pairs_[0, local_only_pairs_) are ListPart::kLocalOnly
   std::vector<std::uint32_t> wall_begin_;  // n_local + 1 offsets into wall_candidates_
   std::vector<WallCandidate> wall_candidates_;
-  std::vector<Vec3> springs_;  // slots; those of ended contacts are stale until the next build
+  std::vector<Vec3> springs_;  // width_ per slot; ended contacts' are stale until the next build
   std::vector<Vec3> x_at_build_;
 };
 

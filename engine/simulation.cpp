@@ -99,7 +99,7 @@ Simulation::Simulation(const CaseConfig& config, ParticleStore locals, std::int6
                      rank_grid(config, size_of(comm), cell_size_m_), cell_size_m_, rank_of(comm)),
       store_(std::move(locals)),
       walls_(make_walls(config.walls)),
-      list_(skin_of(config, max_radius_m_)),
+      list_(skin_of(config, max_radius_m_), history_width(config.contacts)),
       forces_(HertzMindlin(particle_pair(config)), HertzMindlin(wall_pair(config)), config.gravity,
               walls_),
       integrator_(make_integrator(config.integrator, particle_pair(config).restitution < 1 ||
@@ -112,6 +112,7 @@ Simulation::Simulation(const CaseConfig& config, ParticleStore locals, std::int6
       restarted_(restarted) {
   if (store_.n_ghost() != 0) throw std::logic_error("Simulation: initial particles with ghosts");
   store_.set_gear_derivatives(config.integrator == IntegratorKind::kGear5);
+  store_.history.set_width(history_width(config.contacts));
   // The whole domain must fit the grid's cell indices, whatever part of it a box covers later.
   make_grid(config, config.domain_min, config.domain_max, cell_size_m_);
   place_initial_planes();

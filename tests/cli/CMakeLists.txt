@@ -36,6 +36,15 @@ add_test(NAME cli_check_prints_pair_parameters
           -P ${check_driver})
 set_tests_properties(cli_check_prints_pair_parameters PROPERTIES LABELS unit TIMEOUT 60)
 
+# With rolling resistance, each pair's line names the model and its mu_r (rolling_plane.toml:
+# contacts.rolling_friction = 0.1, the wall pair taking the same).
+add_test(NAME cli_check_prints_rolling_parameters
+  COMMAND ${CMAKE_COMMAND} -DGRAINFLOW=$<TARGET_FILE:grainflow> -DMODE=prints
+          -DCASE=${PROJECT_SOURCE_DIR}/tests/data/validation_cases/rolling_plane.toml
+          "-DEXPECT=tangential = history, rolling = epsd2, mu_r = 0.1 (k_r = k_t R*^2;mean of materials.particle and .wall): E* = 2.74725e+07 Pa"
+          -P ${check_driver})
+set_tests_properties(cli_check_prints_rolling_parameters PROPERTIES LABELS unit TIMEOUT 60)
+
 # Spheres of a particle file that overlap within particles.max_initial_overlap are accepted, and
 # `grainflow check` names the deepest pair: 2 mm spheres 1.99 mm apart overlap by 1 % of 1 mm.
 add_test(NAME cli_check_prints_deepest_overlap

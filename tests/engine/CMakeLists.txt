@@ -7,6 +7,7 @@ grainflow_unit_test(walls_test SOURCES walls_test.cpp)
 grainflow_unit_test(contact_model_test SOURCES contact_model_test.cpp)
 grainflow_unit_test(wall_contact_test SOURCES wall_contact_test.cpp)
 grainflow_unit_test(tangential_model_test SOURCES tangential_model_test.cpp)
+grainflow_unit_test(rolling_resistance_unit_test SOURCES rolling_resistance_test.cpp)
 # Its bit-identity test compares the law with a verbatim copy of the old one, both inlined here:
 # without contraction the two compile to the same arithmetic, with it each may fuse differently.
 set_source_files_properties(tangential_model_test.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)

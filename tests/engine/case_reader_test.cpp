@@ -241,6 +241,8 @@ TEST_F(CaseReaderTest, OptionalKeysTakeTheirDefaults) {
   EXPECT_EQ(c.particles.initial_velocity, Vec3::Zero());
   EXPECT_EQ(c.particles.initial_angular_velocity, Vec3::Zero());
   EXPECT_EQ(c.contacts.tangential, TangentialModel::kHistory);
+  EXPECT_EQ(c.contacts.rolling, RollingModel::kNone);
+  EXPECT_EQ(history_width(c.contacts), 1);
   EXPECT_FALSE(c.contacts.wall_restitution.has_value());
   EXPECT_FALSE(c.contacts.wall_friction.has_value());
   ASSERT_EQ(c.walls.size(), 1u + 6u);
@@ -275,6 +277,42 @@ TEST_F(CaseReaderTest, ParticleWallPairIsTheTableOrTheMeanOfTheMaterials) {
   const PairMaterial half = wall_pair(read_case_file(write(text)));
   EXPECT_DOUBLE_EQ(half.restitution, 0.55);
   EXPECT_EQ(half.friction, 0.25);
+}
+
+TEST_F(CaseReaderTest, RollingResistanceNeedsItsCoefficientAndOnlyWithTheModel) {
+  std::string text =
+      replaced(kGoodCase, "tangential = \"mindlin_rescale_force\"",
+               "tangential = \"history\"\nrolling = \"epsd2\"\nrolling_friction = 0.12");
+  CaseConfig c = read_case_file(write(text));
+  EXPECT_EQ(c.contacts.rolling, RollingModel::kEpsd2);
+  EXPECT_EQ(history_width(c.contacts), 2);
+  EXPECT_EQ(particle_pair(c).rolling_friction, 0.12);
+  EXPECT_EQ(wall_pair(c).rolling_friction, 0.12);  // the particle pair's, by default
+  EXPECT_EQ(wall_pair(c).rolling, RollingModel::kEpsd2);
+  c = read_case_file(
+      write(replaced(text, "friction = 0.25", "friction = 0.25\nrolling_friction = 0.3")));
+  EXPECT_EQ(wall_pair(c).rolling_friction, 0.3);
+  EXPECT_EQ(particle_pair(c).rolling_friction, 0.12);
+
+  const std::string missing = error_of(write(replaced(text, "rolling_friction = 0.12\n", "")));
+  EXPECT_NE(missing.find("contacts.rolling_friction: missing required key"), std::string::npos)
+      << missing;
+  const std::string without_model = error_of(write(replaced(text, "rolling = \"epsd2\"\n", "")));
+  EXPECT_NE(without_model.find("contacts.rolling_friction: needs contacts.rolling = \"epsd2\""),
+            std::string::npos)
+      << without_model;
+  const std::string wall_without_model = error_of(
+      write(replaced(kGoodCase, "friction = 0.25", "friction = 0.25\nrolling_friction = 0.3")));
+  EXPECT_NE(wall_without_model.find("contacts.particle_wall.rolling_friction: needs"),
+            std::string::npos)
+      << wall_without_model;
+  const std::string unknown = error_of(write(replaced(text, "\"epsd2\"", "\"sds\"")));
+  EXPECT_NE(unknown.find("contacts.rolling"), std::string::npos) << unknown;
+  // grainflow check's lines name the model and mu_r of each pair.
+  const std::string described = describe_pairs(read_case_file(write(text)));
+  EXPECT_NE(described.find("rolling = epsd2, mu_r = 0.12"), std::string::npos) << described;
+  EXPECT_NE(describe_pairs(read_case_file(write(kGoodCase))).find("rolling = none"),
+            std::string::npos);
 }
 
 /// kGoodCase without its [decomposition] table, with `table` in its place.

@@ -572,19 +572,20 @@ TEST(Checkpoint, RefusesAnotherVersion) {
   TempDir dir;
   const fs::path good = dir / "good.h5";
   write_random(good, 11, Layout{});
-  edit_copy(good, dir / "v3.h5", [](hid_t f) {
+  edit_copy(good, dir / "v4.h5", [](hid_t f) {
     const hid_t a = H5Aopen(f, "version", H5P_DEFAULT);
     ASSERT_GE(a, 0);
-    const int version = 3;
+    const int version = 4;
     ASSERT_GE(H5Awrite(a, H5T_NATIVE_INT, &version), 0);
     H5Aclose(a);
   });
-  expect_refused(dir / "v3.h5", "checkpoint version 3, this grainflow reads versions 1 to 2");
+  expect_refused(dir / "v4.h5", "checkpoint version 4, this grainflow reads versions 1 to 3");
 }
 
 // A file of format version 1, written before checkpoints recorded the contact model, still
 // restarts: as the tangential "history" model with the wall pair at the mean of the materials,
-// which is what the engine then ran; its own case is compatible, another model is refused.
+// which is what the engine then ran, without rolling resistance; its own case is compatible,
+// another tangential model or rolling resistance is refused.
 TEST(Checkpoint, ReadsVersion1AsHistoryWithTheMeanWallPair) {
   const fs::path file = fs::path(GRAINFLOW_TEST_DATA) / "checkpoints" / "version1.h5";
   ParticleStore s;
@@ -594,6 +595,8 @@ TEST(Checkpoint, ReadsVersion1AsHistoryWithTheMeanWallPair) {
   EXPECT_EQ(meta.parameters.tangential, TangentialModel::kHistory);
   EXPECT_DOUBLE_EQ(meta.parameters.wall_pair_restitution, 0.7);
   EXPECT_DOUBLE_EQ(meta.parameters.wall_pair_friction, 0.4);
+  EXPECT_EQ(meta.parameters.rolling, RollingModel::kNone);
+  EXPECT_EQ(s.history.width(), 1);
   std::int64_t n = static_cast<std::int64_t>(s.n_local());
   MPI_Allreduce(MPI_IN_PLACE, &n, 1, MPI_INT64_T, MPI_SUM, MPI_COMM_WORLD);
   EXPECT_EQ(n, 60);
@@ -604,6 +607,10 @@ TEST(Checkpoint, ReadsVersion1AsHistoryWithTheMeanWallPair) {
   CaseConfig config =
       read_case_file(fs::path(GRAINFLOW_TEST_DATA) / "checkpoints" / "version1_case.toml");
   EXPECT_NO_THROW(require_compatible(file, meta, config));
+  CaseConfig rolling = config;
+  rolling.contacts.rolling = RollingModel::kEpsd2;
+  rolling.contacts.rolling_friction = 0.1;
+  EXPECT_THROW(require_compatible(file, meta, rolling), InputError);
   config.contacts.tangential = TangentialModel::kMindlinForce;
   EXPECT_THROW(require_compatible(file, meta, config), InputError);
 }

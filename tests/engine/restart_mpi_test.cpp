@@ -1,6 +1,7 @@
 // Restarts from a checkpoint: in reproducible mode a restarted run is bit-identical to the
 // uninterrupted one, on the same or another number of ranks, and a restart carries every
-// particle with its layer, integrator state and contact history.
+// particle with its layer, integrator state and contact history; with rolling resistance too
+// (a second spring per contact).
 #include <gtest/gtest.h>
 #include <mpi.h>
 #include <unistd.h>
@@ -19,6 +20,7 @@
 #include "engine/checkpoint.hpp"
 #include "engine/checkpoint_writer.hpp"
 #include "engine/communicator.hpp"
+#include "engine/errors.hpp"
 #include "engine/particle_generator.hpp"
 #include "engine/simulation.hpp"
 
@@ -28,12 +30,17 @@ namespace {
 constexpr int kStepsBefore = 730;  // not a multiple of the re-sort or load-check intervals
 constexpr int kStepsAfter = 520;
 
-CaseConfig bed_case() {
+CaseConfig bed_case(bool rolling = false) {
   CaseConfig c = read_case_file(GRAINFLOW_TEST_DATA "/mpi_cases/settling_bed.toml");
   c.decomposition.mode = DecompositionMode::kDynamic;
   c.decomposition.reproducible = true;
   c.decomposition.threshold_percent = 1;  // planes move again and again
   c.decomposition.check_interval_steps = 50;
+  if (rolling) {
+    c.contacts.rolling = RollingModel::kEpsd2;
+    c.contacts.rolling_friction = 0.05;
+    c.contacts.wall_rolling_friction = 0.1;
+  }
   return c;
 }
 
@@ -62,14 +69,19 @@ std::vector<std::byte> particle_bytes(const ParticleStore& p, std::size_t i) {
   for (const double* f : {&p.radius[i], &p.mass[i], &p.inertia[i]}) put(f, sizeof *f);
   for (const auto* f : {&p.x, &p.v, &p.a, &p.x3, &p.x4, &p.x5, &p.w, &p.dw, &p.w3, &p.w4, &p.w5})
     put((*f)[i].data(), 3 * sizeof(double));
-  std::vector<std::pair<std::uint64_t, Vec3>> springs;
-  for (int k = 0; k < p.history.count(i); ++k)
-    springs.emplace_back(p.history.partners(i)[k], p.history.springs(i)[k]);
+  // Each entry's springs: the tangential one, then the rolling one if the case has it.
+  const auto width = static_cast<std::size_t>(p.history.width());
+  std::vector<std::pair<std::uint64_t, std::vector<Vec3>>> springs;
+  for (std::size_t k = 0; k < static_cast<std::size_t>(p.history.count(i)); ++k) {
+    const auto all = p.history.springs(i);
+    springs.emplace_back(p.history.partners(i)[k],
+                         std::vector<Vec3>(all.begin() + k * width, all.begin() + (k + 1) * width));
+  }
   std::sort(springs.begin(), springs.end(),
             [](const auto& a, const auto& b) { return a.first < b.first; });
-  for (const auto& [partner, spring] : springs) {
+  for (const auto& [partner, entry] : springs) {
     put(&partner, sizeof partner);
-    put(spring.data(), 3 * sizeof(double));
+    for (const Vec3& spring : entry) put(spring.data(), 3 * sizeof(double));
   }
   return out;
 }
@@ -167,6 +179,7 @@ class Restart : public ::testing::Test {
     file_ = new std::filesystem::path(shared_path("grainflow-restart"));
     saved_ = new Saved(run_uninterrupted(bed_case(), *file_));
   }
+  static CaseConfig config() { return bed_case(); }
   static void TearDownTestSuite() {
     MPI_Barrier(MPI_COMM_WORLD);
     if (rank_of(MPI_COMM_WORLD) == 0) std::filesystem::remove(*file_);
@@ -191,7 +204,7 @@ TEST_F(Restart, RestoresEveryParticleWithLayerStateAndHistoryOnAnyRankCount) {
     if (sub != MPI_COMM_NULL) {
       ParticleStore locals;
       const CheckpointMeta meta = read_checkpoint(*file_, locals, sub);
-      Simulation sim(bed_case(), std::move(locals), meta.step, sub);
+      Simulation sim(config(), std::move(locals), meta.step, sub);
       EXPECT_EQ(sim.step_count(), kStepsBefore);
       const State restored = gather_state(sim.particles(), sub);
       if (rank_of(sub) == 0) {
@@ -212,7 +225,7 @@ TEST_F(Restart, ContinuesBitIdenticallyToTheUninterruptedRunOnAnyRankCount) {
     if (sub != MPI_COMM_NULL) {
       ParticleStore locals;
       const CheckpointMeta meta = read_checkpoint(*file_, locals, sub);
-      Simulation sim(bed_case(), std::move(locals), meta.step, sub);
+      Simulation sim(config(), std::move(locals), meta.step, sub);
       for (int s = 0; s < kStepsAfter; ++s) sim.step();
       const State end = gather_state(sim.particles(), sub);
       if (rank_of(sub) == 0) {
@@ -245,20 +258,83 @@ TEST_F(Restart, AFreshStartFromTheSavedStateWouldDiffer) {
     ParticleSpec p;
     p.id = locals.id[i];
     p.radius_m = locals.radius[i];
-    p.density_kg_m3 = bed_case().particle_material.density_kg_m3;
+    p.density_kg_m3 = config().particle_material.density_kg_m3;
     p.position = locals.x[i];
     p.velocity = locals.v[i];
     p.angular_velocity = locals.w[i];
     p.layer = locals.layer[i];
     specs.push_back(p);
   }
-  Simulation fresh(bed_case(), specs, MPI_COMM_WORLD);
+  Simulation fresh(config(), specs, MPI_COMM_WORLD);
   for (int s = 0; s < kStepsAfter; ++s) fresh.step();
   const State end = gather_state(fresh.particles(), MPI_COMM_WORLD);
   (void)meta;
   if (rank_of(MPI_COMM_WORLD) == 0) {
     EXPECT_NE(end, saved_->at_end);
   }
+}
+
+// The same bed with rolling resistance: each contact carries a rolling spring through the
+// list's slots, migration, ghosts, re-sorts, the checkpoint's contacts/rolling and the restart.
+class RestartRolling : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    file_ = new std::filesystem::path(shared_path("grainflow-restart-rolling"));
+    saved_ = new Saved(run_uninterrupted(bed_case(true), *file_));
+  }
+  static void TearDownTestSuite() {
+    MPI_Barrier(MPI_COMM_WORLD);
+    if (rank_of(MPI_COMM_WORLD) == 0) std::filesystem::remove(*file_);
+    delete file_;
+    delete saved_;
+  }
+  static std::filesystem::path* file_;
+  static Saved* saved_;
+};
+std::filesystem::path* RestartRolling::file_ = nullptr;
+Saved* RestartRolling::saved_ = nullptr;
+
+TEST_F(RestartRolling, ContinuesBitIdenticallyWithItsRollingSpringsOnAnyRankCount) {
+  const int world = size_of(MPI_COMM_WORLD);
+  for (int ranks = world; ranks >= 1; --ranks) {
+    SCOPED_TRACE(std::to_string(ranks) + " ranks continuing");
+    MPI_Comm sub = first_ranks(ranks);
+    if (sub != MPI_COMM_NULL) {
+      ParticleStore locals;
+      const CheckpointMeta meta = read_checkpoint(*file_, locals, sub);
+      EXPECT_EQ(locals.history.width(), 2);
+      Simulation sim(bed_case(true), std::move(locals), meta.step, sub);
+      const State restored = gather_state(sim.particles(), sub);
+      for (int s = 0; s < kStepsAfter; ++s) sim.step();
+      const State end = gather_state(sim.particles(), sub);
+      if (rank_of(sub) == 0) {
+        EXPECT_EQ(restored, saved_->at_checkpoint)
+            << "first difference: " << first_difference(restored, saved_->at_checkpoint);
+        EXPECT_EQ(end.size(), 2000u);
+        EXPECT_EQ(end, saved_->at_end)
+            << "first difference: " << first_difference(end, saved_->at_end);
+      }
+      MPI_Comm_free(&sub);
+    }
+    MPI_Barrier(MPI_COMM_WORLD);
+  }
+}
+
+// The rolling springs are really in use (not all zero), so the comparison above covers them, and
+// the checkpoint cannot continue a case without rolling resistance.
+TEST_F(RestartRolling, TheRollingSpringsCarryTorqueAndTheirModelIsRequired) {
+  ParticleStore locals;
+  const CheckpointMeta meta = read_checkpoint(*file_, locals, MPI_COMM_WORLD);
+  double largest = 0;
+  for (std::size_t i = 0; i < locals.n_local(); ++i) {
+    const auto springs = locals.history.springs(i);
+    for (std::size_t k = 1; k < springs.size(); k += 2)
+      largest = std::max(largest, springs[k].norm());
+  }
+  MPI_Allreduce(MPI_IN_PLACE, &largest, 1, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
+  EXPECT_GT(largest, 0) << "every rolling spring is zero";
+  EXPECT_THROW(require_compatible(*file_, meta, bed_case(false)), InputError);
+  EXPECT_NO_THROW(require_compatible(*file_, meta, bed_case(true)));
 }
 
 }  // namespace
