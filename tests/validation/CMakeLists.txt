@@ -82,3 +82,15 @@ add_test(NAME chung_ooi_test5_checks COMMAND chung_ooi_test5_test)
 set_tests_properties(chung_ooi_test5_checks PROPERTIES
   LABELS validation TIMEOUT 60 FIXTURES_REQUIRED chung_ooi_test5
   ENVIRONMENT "${GRAINFLOW_TEST_ENV};GRAINFLOW_TEST5_OUT=${test5_out};GRAINFLOW_TEST5_DATA=${PROJECT_SOURCE_DIR}/tests/data/lammps_reference/test5_pairs.data;GRAINFLOW_LAMMPS_TEST5=${PROJECT_SOURCE_DIR}/tests/data/lammps_reference/test5_lammps.csv")
+
+# Rolling resistance (epsd2): a sphere rolling on a plane and resting or rolling on an incline,
+# against rigid-body theory computed in the test and LIGGGHTS 3.8's run of the same sphere
+# (tests/data/liggghts_reference; seconds).
+add_executable(rolling_resistance_test rolling_resistance_test.cpp)
+target_link_libraries(rolling_resistance_test PRIVATE grainflow_engine grainflow_test_main)
+target_compile_definitions(rolling_resistance_test PRIVATE
+  GRAINFLOW_VALIDATION_CASES="${PROJECT_SOURCE_DIR}/tests/data/validation_cases"
+  GRAINFLOW_LIGGGHTS_REFERENCE="${PROJECT_SOURCE_DIR}/tests/data/liggghts_reference")
+add_test(NAME rolling_resistance_checks COMMAND rolling_resistance_test)
+set_tests_properties(rolling_resistance_checks PROPERTIES
+  LABELS validation TIMEOUT 300 ENVIRONMENT "${GRAINFLOW_TEST_ENV}")
