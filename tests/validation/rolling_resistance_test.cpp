@@ -5,6 +5,11 @@
 // so on a level plane the sphere decelerates at a = 5/7 mu_r g and stops after t = v0 / a, at
 // d = v0^2 / (2 a); on an incline it stays at rest while tan(theta) <= mu_r (the torques about
 // the contact point balance) and rolls down at a = 5/7 g (sin(theta) - mu_r cos(theta)) above.
+// Between two spheres (the pair path: R* = R/2, torques -M on i and +M on j), a head-on impact
+// of a spinning sphere on one at rest, both sliding throughout: the rolling run's spins differ
+// from those of the same run without rolling resistance by the rolling impulse,
+// I dw = -/+ mu_r R* int max(F_n, 0) dt = mu_r R* m* (1 + e) v_rel (the sliding friction is the
+// same in both runs), and the total angular momentum is conserved.
 // The case is tests/data/validation_cases/rolling_plane.toml; the incline tilts its gravity.
 // Side by side, LIGGGHTS 3.8 ran the same sphere with rolling_friction epsd2
 // (tests/data/liggghts_reference, in.rolling and make_reference.sh): x and v_x every 50 steps.
@@ -199,6 +204,78 @@ TEST(RollingResistance, SphereOnAnInclineRestsBelowAtanMuRAndRollsAbove) {
         "LIGGGHTS max |dx| = %.3g m, max |dv| = %.3g m/s\n",
         factor, slope(k, 0.2 * t_end, t_end), a, lig.x_m, lig.v_m_s);
   }
+}
+
+// Two of the case's spheres, 0.1 mm apart on the x axis, approaching at v_rel; the first spins
+// about y. No walls, no gravity; a tenth of the case's step, for about 370 steps per contact.
+struct PairRun {
+  Vec3 w_a, w_b, angular_momentum_before, angular_momentum_after;
+};
+PairRun pair_impact(bool rolling, double v_rel, double spin) {
+  CaseConfig c = rolling_case();
+  c.walls.clear();
+  c.gravity = Vec3::Zero();
+  c.time_step_s /= 10;
+  c.end_time_s = 2e-3;
+  if (!rolling) {
+    c.contacts.rolling = RollingModel::kNone;
+    c.contacts.rolling_friction = 0;
+    c.contacts.wall_rolling_friction.reset();
+  }
+  std::vector<ParticleSpec> specs(2, generate_particles(c)[0]);
+  const double r = specs[0].radius_m;
+  specs[1].id = 2;
+  specs[0].position = Vec3(0.01, 0, 0.02);
+  specs[1].position = Vec3(0.01 + 2 * r + 1e-4, 0, 0.02);
+  specs[0].velocity = Vec3(0.5 * v_rel, 0, 0);
+  specs[1].velocity = Vec3(-0.5 * v_rel, 0, 0);
+  specs[0].angular_velocity = Vec3(0, spin, 0);
+  specs[1].angular_velocity.setZero();
+  Simulation sim(c, specs, MPI_COMM_WORLD);
+  const auto angular_momentum = [&] {
+    const ParticleStore& p = sim.particles();
+    Vec3 l = Vec3::Zero();
+    for (std::size_t i = 0; i < p.n_local(); ++i)
+      l += p.mass[i] * p.x[i].cross(p.v[i]) + p.inertia[i] * p.w[i];
+    return l;
+  };
+  PairRun run;
+  run.angular_momentum_before = angular_momentum();
+  while (sim.time_s() < c.end_time_s) sim.step();
+  const ParticleStore& p = sim.particles();
+  EXPECT_GT((p.x[1] - p.x[0]).norm(), p.radius[0] + p.radius[1]) << "still touching";
+  const std::size_t a = p.id[0] == 1 ? 0 : 1;
+  run.w_a = p.w[a];
+  run.w_b = p.w[1 - a];
+  run.angular_momentum_after = angular_momentum();
+  return run;
+}
+
+TEST(RollingResistance, PairImpactTransfersTheRollingImpulseAndConservesAngularMomentum) {
+  const double v_rel = 0.2, spin = 200;  // contact-point slip R w = 1 m/s: slides throughout
+  const PairRun on = pair_impact(true, v_rel, spin), off = pair_impact(false, v_rel, spin);
+  const CaseConfig c = rolling_case();
+  const std::vector<ParticleSpec> one = generate_particles(c);
+  const double r = one[0].radius_m;
+  const double m = one[0].density_kg_m3 * 4.0 / 3.0 * std::numbers::pi * r * r * r;
+  const double inertia = 0.4 * m * r * r;
+  const double e = c.particle_material.restitution;
+  // int max(F_n, 0) dt exceeds m* (1 + e) v_rel by the pulling tail: 3.4 % at e = 0.5
+  // (docs/theory.md, "Contact law"); the rolling impulse lies between the two.
+  const double impulse = c.contacts.rolling_friction * (0.5 * r) * (0.5 * m) * (1 + e) * v_rel;
+  const double dw_a = on.w_a.y() - off.w_a.y(), dw_b = on.w_b.y() - off.w_b.y();
+  EXPECT_GT(-inertia * dw_a, 0.99 * impulse) << "rolling impulse on the spinning sphere";
+  EXPECT_LT(-inertia * dw_a, 1.04 * impulse) << "rolling impulse on the spinning sphere";
+  EXPECT_NEAR(inertia * dw_b, -inertia * dw_a, 1e-3 * impulse) << "equal and opposite";
+  for (const PairRun* run : {&on, &off})
+    EXPECT_LT((run->angular_momentum_after - run->angular_momentum_before).norm(),
+              1e-6 * run->angular_momentum_before.norm());
+  std::printf(
+      "pair impact: rolling impulse %.6g N m s on the spinning sphere, %.6g on the other "
+      "(mu_r R* m* (1 + e) v_rel = %.6g); angular momentum change %.3g of %.3g kg m^2/s\n",
+      -inertia * dw_a, inertia * dw_b, impulse,
+      (on.angular_momentum_after - on.angular_momentum_before).norm(),
+      on.angular_momentum_before.norm());
 }
 
 }  // namespace
