@@ -5,10 +5,6 @@
 
 #include <fstream>
 
-#if defined(__GLIBC__)
-#include <malloc.h>
-#endif
-
 namespace grainflow {
 
 std::size_t resident_bytes() {
@@ -23,12 +19,6 @@ std::size_t peak_resident_bytes() {
   rusage usage{};
   if (getrusage(RUSAGE_SELF, &usage) != 0) return 0;
   return static_cast<std::size_t>(usage.ru_maxrss) * 1024;  // Linux reports kilobytes
-}
-
-void return_free_memory() {
-#if defined(__GLIBC__)
-  malloc_trim(0);
-#endif
 }
 
 }  // namespace grainflow

@@ -13,7 +13,6 @@
 #include "engine/communicator.hpp"
 #include "engine/errors.hpp"
 #include "engine/material.hpp"
-#include "engine/memory_usage.hpp"
 #include "engine/stop_request.hpp"
 
 namespace grainflow {
@@ -181,7 +180,6 @@ void Simulation::rebuild(double& comm_s) {
   comm_s += wall_time_s() - start;
   use_grid_of_my_box();
   list_.build(store_, *grid_, *wall_index_, walls_, time_s_, config_.decomposition.reproducible);
-  return_free_memory();
 }
 
 Simulation::GhostWait Simulation::evaluate_forces(double spring_dt_s, bool ghosts_in_flight) {
