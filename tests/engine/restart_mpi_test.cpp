@@ -173,13 +173,17 @@ Saved run_uninterrupted(const CaseConfig& c, const std::filesystem::path& file) 
   return saved;
 }
 
-class Restart : public ::testing::Test {
+// One uninterrupted run of the bed (with or without rolling resistance), checkpointed, shared
+// by the suite's tests.
+template <bool kRolling>
+class RestartOf : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    file_ = new std::filesystem::path(shared_path("grainflow-restart"));
-    saved_ = new Saved(run_uninterrupted(bed_case(), *file_));
+    file_ = new std::filesystem::path(
+        shared_path(kRolling ? "grainflow-restart-rolling" : "grainflow-restart"));
+    saved_ = new Saved(run_uninterrupted(config(), *file_));
   }
-  static CaseConfig config() { return bed_case(); }
+  static CaseConfig config() { return bed_case(kRolling); }
   static void TearDownTestSuite() {
     MPI_Barrier(MPI_COMM_WORLD);
     if (rank_of(MPI_COMM_WORLD) == 0) std::filesystem::remove(*file_);
@@ -189,8 +193,11 @@ class Restart : public ::testing::Test {
   static std::filesystem::path* file_;
   static Saved* saved_;
 };
-std::filesystem::path* Restart::file_ = nullptr;
-Saved* Restart::saved_ = nullptr;
+template <bool kRolling>
+std::filesystem::path* RestartOf<kRolling>::file_ = nullptr;
+template <bool kRolling>
+Saved* RestartOf<kRolling>::saved_ = nullptr;
+using Restart = RestartOf<false>;
 
 // Every rank count from the world's down to 1: the same count and others.
 TEST_F(Restart, RestoresEveryParticleWithLayerStateAndHistoryOnAnyRankCount) {
@@ -276,23 +283,7 @@ TEST_F(Restart, AFreshStartFromTheSavedStateWouldDiffer) {
 
 // The same bed with rolling resistance: each contact carries a rolling spring through the
 // list's slots, migration, ghosts, re-sorts, the checkpoint's contacts/rolling and the restart.
-class RestartRolling : public ::testing::Test {
- protected:
-  static void SetUpTestSuite() {
-    file_ = new std::filesystem::path(shared_path("grainflow-restart-rolling"));
-    saved_ = new Saved(run_uninterrupted(bed_case(true), *file_));
-  }
-  static void TearDownTestSuite() {
-    MPI_Barrier(MPI_COMM_WORLD);
-    if (rank_of(MPI_COMM_WORLD) == 0) std::filesystem::remove(*file_);
-    delete file_;
-    delete saved_;
-  }
-  static std::filesystem::path* file_;
-  static Saved* saved_;
-};
-std::filesystem::path* RestartRolling::file_ = nullptr;
-Saved* RestartRolling::saved_ = nullptr;
+using RestartRolling = RestartOf<true>;
 
 TEST_F(RestartRolling, ContinuesBitIdenticallyWithItsRollingSpringsOnAnyRankCount) {
   const int world = size_of(MPI_COMM_WORLD);
@@ -303,7 +294,7 @@ TEST_F(RestartRolling, ContinuesBitIdenticallyWithItsRollingSpringsOnAnyRankCoun
       ParticleStore locals;
       const CheckpointMeta meta = read_checkpoint(*file_, locals, sub);
       EXPECT_EQ(locals.history.width(), 2);
-      Simulation sim(bed_case(true), std::move(locals), meta.step, sub);
+      Simulation sim(config(), std::move(locals), meta.step, sub);
       const State restored = gather_state(sim.particles(), sub);
       for (int s = 0; s < kStepsAfter; ++s) sim.step();
       const State end = gather_state(sim.particles(), sub);
