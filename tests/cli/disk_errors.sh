@@ -15,15 +15,10 @@ run() {  # run NAME OUTDIR [args]: sets code and log
   code=$?
   log=$(cat "$out/$name.log")
 }
+# shellcheck source=../support/failed_write_checks.sh
+source "$(dirname "$0")/../support/failed_write_checks.sh"
 expect_failure() {  # expect_failure NAME FILE: exit 1, one message naming FILE
-  local name=$1 file=$2
-  (( code != 124 )) || fail "$name: the run hung"
-  (( code == 1 )) || fail "$name: exit code $code, expected 1:"$'\n'"$log"
-  local n
-  n=$(grep -c "grainflow: run failed: .*$file" "$out/$name.log")
-  (( n == 1 )) || fail "$name: the message naming $file printed $n times:"$'\n'"$log"
-  grep -q "^done:" "$out/$name.log" && fail "$name: says done after a failed write"
-  echo "$name: $(grep "grainflow: run failed" "$out/$name.log")"
+  check_failed_write "$1" "$2" "$code" "$out/$1.log"
 }
 
 [[ -w /dev/full ]] || { echo "SKIP: no /dev/full"; exit 77; }

@@ -7,6 +7,8 @@
 set -u
 grainflow=$1 mpiexec=$2 xvfb_run=$3 base_case=$4 out=$5
 fail() { echo "FAIL: $*" >&2; exit 1; }
+# shellcheck source=../support/failed_write_checks.sh
+source "$(dirname "$0")/../support/failed_write_checks.sh"
 unmount_all() {  # every tmpfs this test mounted under OUT, also those of an interrupted run
   local m
   for m in $(awk -v p="$out/" 'index($2, p) == 1 {print $2}' /proc/mounts | sort -r); do
@@ -48,15 +50,7 @@ expect_failure() {
   fi
   timeout 300 "${launcher[@]}" "$mpiexec" --oversubscribe -np 2 "$grainflow" run \
     "$out/$name.toml" -o "$run" > "$out/$name.log" 2>&1
-  local code=$? log
-  log=$(cat "$out/$name.log")
-  (( code != 124 )) || fail "$name: the run hung"
-  (( code == 1 )) || fail "$name: exit code $code, expected 1:"$'\n'"$log"
-  local n
-  n=$(grep -c "grainflow: run failed: .*$file" "$out/$name.log")
-  (( n == 1 )) || fail "$name: the message naming $file printed $n times:"$'\n'"$log"
-  grep -q "^done:" "$out/$name.log" && fail "$name: says done after a failed write"
-  echo "$name: $(grep "grainflow: run failed" "$out/$name.log")"
+  check_failed_write "$name" "$file" $? "$out/$name.log"
 }
 
 # Read-only: ParaView cannot make the pipeline's directory (it only printed so, and went on).
