@@ -190,6 +190,33 @@ class RestartOf : public ::testing::Test {
     delete file_;
     delete saved_;
   }
+  // From the world's rank count down to 1: the restored state is the saved one, and the run
+  // continued from it ends as the uninterrupted run did, bit for bit.
+  static void expect_continues_bit_identically_on_every_rank_count() {
+    const int world = size_of(MPI_COMM_WORLD);
+    for (int ranks = world; ranks >= 1; --ranks) {
+      SCOPED_TRACE(std::to_string(ranks) + " ranks continuing");
+      MPI_Comm sub = first_ranks(ranks);
+      if (sub != MPI_COMM_NULL) {
+        ParticleStore locals;
+        const CheckpointMeta meta = read_checkpoint(*file_, locals, sub);
+        EXPECT_EQ(locals.history.width(), kRolling ? 2 : 1);
+        Simulation sim(config(), std::move(locals), meta.step, sub);
+        const State restored = gather_state(sim.particles(), sub);
+        for (int s = 0; s < kStepsAfter; ++s) sim.step();
+        const State end = gather_state(sim.particles(), sub);
+        if (rank_of(sub) == 0) {
+          EXPECT_EQ(restored, saved_->at_checkpoint)
+              << "first difference: " << first_difference(restored, saved_->at_checkpoint);
+          EXPECT_EQ(end.size(), 2000u);
+          EXPECT_EQ(end, saved_->at_end)
+              << "first difference: " << first_difference(end, saved_->at_end);
+        }
+        MPI_Comm_free(&sub);
+      }
+      MPI_Barrier(MPI_COMM_WORLD);
+    }
+  }
   static std::filesystem::path* file_;
   static Saved* saved_;
 };
@@ -225,25 +252,7 @@ TEST_F(Restart, RestoresEveryParticleWithLayerStateAndHistoryOnAnyRankCount) {
 }
 
 TEST_F(Restart, ContinuesBitIdenticallyToTheUninterruptedRunOnAnyRankCount) {
-  const int world = size_of(MPI_COMM_WORLD);
-  for (int ranks = world; ranks >= 1; --ranks) {
-    SCOPED_TRACE(std::to_string(ranks) + " ranks continuing");
-    MPI_Comm sub = first_ranks(ranks);
-    if (sub != MPI_COMM_NULL) {
-      ParticleStore locals;
-      const CheckpointMeta meta = read_checkpoint(*file_, locals, sub);
-      Simulation sim(config(), std::move(locals), meta.step, sub);
-      for (int s = 0; s < kStepsAfter; ++s) sim.step();
-      const State end = gather_state(sim.particles(), sub);
-      if (rank_of(sub) == 0) {
-        EXPECT_EQ(end.size(), 2000u);
-        EXPECT_EQ(end, saved_->at_end)
-            << "first difference: " << first_difference(end, saved_->at_end);
-      }
-      MPI_Comm_free(&sub);
-    }
-    MPI_Barrier(MPI_COMM_WORLD);
-  }
+  expect_continues_bit_identically_on_every_rank_count();
 }
 
 // The uninterrupted run really changed the state after the checkpoint, so the comparison above
@@ -286,29 +295,7 @@ TEST_F(Restart, AFreshStartFromTheSavedStateWouldDiffer) {
 using RestartRolling = RestartOf<true>;
 
 TEST_F(RestartRolling, ContinuesBitIdenticallyWithItsRollingSpringsOnAnyRankCount) {
-  const int world = size_of(MPI_COMM_WORLD);
-  for (int ranks = world; ranks >= 1; --ranks) {
-    SCOPED_TRACE(std::to_string(ranks) + " ranks continuing");
-    MPI_Comm sub = first_ranks(ranks);
-    if (sub != MPI_COMM_NULL) {
-      ParticleStore locals;
-      const CheckpointMeta meta = read_checkpoint(*file_, locals, sub);
-      EXPECT_EQ(locals.history.width(), 2);
-      Simulation sim(config(), std::move(locals), meta.step, sub);
-      const State restored = gather_state(sim.particles(), sub);
-      for (int s = 0; s < kStepsAfter; ++s) sim.step();
-      const State end = gather_state(sim.particles(), sub);
-      if (rank_of(sub) == 0) {
-        EXPECT_EQ(restored, saved_->at_checkpoint)
-            << "first difference: " << first_difference(restored, saved_->at_checkpoint);
-        EXPECT_EQ(end.size(), 2000u);
-        EXPECT_EQ(end, saved_->at_end)
-            << "first difference: " << first_difference(end, saved_->at_end);
-      }
-      MPI_Comm_free(&sub);
-    }
-    MPI_Barrier(MPI_COMM_WORLD);
-  }
+  expect_continues_bit_identically_on_every_rank_count();
 }
 
 // The rolling springs are really in use (not all zero), so the comparison above covers them, and
