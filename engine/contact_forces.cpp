@@ -219,8 +219,8 @@ std::int64_t ContactForces::add_wall_forces(ParticleStore& p, NeighborList& list
       torque[i] -= dist * c.normal.cross(f.tangential);
       // Walls do not turn: the relative rotation is the particle's; R* is its radius.
       if constexpr (kRolling)
-        torque[i] += epsd2_rolling_torque(c.normal, p.w[i], f.tangential_stiffness_n_m,
-                                          f.normal_n, r, wall_law_.material().rolling_friction,
+        torque[i] += epsd2_rolling_torque(c.normal, p.w[i], f.tangential_stiffness_n_m, f.normal_n,
+                                          r, wall_law_.material().rolling_friction,
                                           list.rolling_spring(slot), dt_s);
       ++p.contacts[i];
       ++touches_total;
