@@ -20,8 +20,7 @@ CellGrid::CellGrid(const Vec3& lo, const Vec3& hi, double min_cell_size_m) : lo_
       for (int dx = -1; dx <= 1; ++dx)
         if (dz > 0 || (dz == 0 && (dy > 0 || (dy == 0 && dx > 0))))
           half_stencil_.push_back({dx, dy, dz});
-  cell_begin_.assign(cell_count(), 0);
-  cell_count_.assign(cell_count(), 0);
+  cell_run_.assign(cell_count(), 0);
 }
 
 std::array<int, 3> CellGrid::cell_coords(const Vec3& p) const {
@@ -39,24 +38,28 @@ std::size_t CellGrid::cell_index(const Vec3& p) const {
 
 void CellGrid::bin(std::span<const Vec3> x) {
   const std::size_t n = x.size();
-  for (const std::uint32_t c : occupied_) cell_count_[c] = 0;
+  for (const std::uint32_t c : occupied_) cell_run_[c] = 0;
   occupied_.clear();
+  run_start_.assign(1, 0);
   cell_of_.resize(n);
   sorted_.resize(n);
+  // Counts first (run_start_[r] counts run r - 1 until the prefix sum below).
   for (std::size_t i = 0; i < n; ++i) {
     const auto c = static_cast<std::uint32_t>(cell_index(x[i]));
     cell_of_[i] = c;
-    if (cell_count_[c]++ == 0) occupied_.push_back(c);
+    if (cell_run_[c] == 0) {
+      occupied_.push_back(c);
+      cell_run_[c] = static_cast<std::uint32_t>(occupied_.size());
+      run_start_.push_back(0);
+    }
+    ++run_start_[cell_run_[c]];
   }
-  std::uint32_t offset = 0;
-  for (const std::uint32_t c : occupied_) {
-    cell_begin_[c] = offset;
-    offset += cell_count_[c];
-  }
-  // Scatter with a cursor per cell, then move the cursors back to the cell starts.
+  for (std::size_t r = 1; r < run_start_.size(); ++r) run_start_[r] += run_start_[r - 1];
+  // Scatter with a cursor per run (the run's start, advanced), then move the cursors back.
   for (std::size_t i = 0; i < n; ++i)
-    sorted_[cell_begin_[cell_of_[i]]++] = static_cast<std::uint32_t>(i);
-  for (const std::uint32_t c : occupied_) cell_begin_[c] -= cell_count_[c];
+    sorted_[run_start_[cell_run_[cell_of_[i]] - 1]++] = static_cast<std::uint32_t>(i);
+  for (std::size_t r = run_start_.size() - 1; r > 0; --r) run_start_[r] = run_start_[r - 1];
+  run_start_[0] = 0;
 }
 
 }  // namespace grainflow

@@ -49,7 +49,9 @@ class CellGrid {
   /// array (valid after bin()).
   std::span<const std::uint32_t> sorted() const { return sorted_; }
   std::span<const std::uint32_t> in_cell(std::size_t c) const {
-    return {sorted_.data() + cell_begin_[c], cell_count_[c]};
+    const std::uint32_t r = cell_run_[c];
+    if (r == 0) return {};
+    return {sorted_.data() + run_start_[r - 1], run_start_[r] - run_start_[r - 1]};
   }
   /// Cell of point i of the last bin().
   std::uint32_t cell_of(std::size_t i) const { return cell_of_[i]; }
@@ -59,10 +61,12 @@ class CellGrid {
   Vec3 cell_size_;
   Vec3 inv_cell_size_;
   std::array<int, 3> dims_{};
-  std::vector<std::uint32_t> cell_of_;     // per point
-  std::vector<std::uint32_t> cell_begin_;  // per cell: offset into sorted_ (valid if count > 0)
-  std::vector<std::uint32_t> cell_count_;  // per cell; zero except in occupied_
-  std::vector<std::uint32_t> occupied_;    // cells with points, to reset at the next bin()
+  // One word per cell, the rest per point or per occupied cell: a hopper's box has several
+  // times more cells than particles, so the per-cell array is most of the grid's memory.
+  std::vector<std::uint32_t> cell_of_;    // per point
+  std::vector<std::uint32_t> cell_run_;   // per cell: 1 + its index in occupied_, 0 if empty
+  std::vector<std::uint32_t> occupied_;   // cells with points, in order of first appearance
+  std::vector<std::uint32_t> run_start_;  // occupied_.size() + 1 offsets into sorted_
   std::vector<std::uint32_t> sorted_;
   std::vector<std::array<int, 3>> half_stencil_;  // 13 forward neighbour offsets
 };
@@ -72,9 +76,10 @@ void CellGrid::for_each_candidate_pair(F&& f) const {
   // Cell by cell: a cell's coordinates and its neighbours' bounds are worked out once per cell,
   // not once per point, and the inner loops run over two short runs of sorted_.
   const std::size_t layer = static_cast<std::size_t>(dims_[0]) * dims_[1];
-  for (const std::uint32_t c : occupied_) {
-    const std::uint32_t* const first = sorted_.data() + cell_begin_[c];
-    const std::uint32_t n_c = cell_count_[c];
+  for (std::size_t k = 0; k < occupied_.size(); ++k) {
+    const std::uint32_t c = occupied_[k];
+    const std::uint32_t* const first = sorted_.data() + run_start_[k];
+    const std::uint32_t n_c = run_start_[k + 1] - run_start_[k];
     for (std::uint32_t s = 0; s < n_c; ++s)
       for (std::uint32_t t = s + 1; t < n_c; ++t) f(first[s], first[t]);
     const int iz = static_cast<int>(c / layer);
@@ -85,10 +90,10 @@ void CellGrid::for_each_candidate_pair(F&& f) const {
       const int jx = ix + o[0], jy = iy + o[1], jz = iz + o[2];
       if (jx < 0 || jy < 0 || jz < 0 || jx >= dims_[0] || jy >= dims_[1] || jz >= dims_[2])
         continue;
-      const std::size_t d = linear(jx, jy, jz);
-      const std::uint32_t n_d = cell_count_[d];
-      if (n_d == 0) continue;
-      const std::uint32_t* const other = sorted_.data() + cell_begin_[d];
+      const std::uint32_t r = cell_run_[linear(jx, jy, jz)];
+      if (r == 0) continue;
+      const std::uint32_t* const other = sorted_.data() + run_start_[r - 1];
+      const std::uint32_t n_d = run_start_[r] - run_start_[r - 1];
       for (std::uint32_t s = 0; s < n_c; ++s)
         for (std::uint32_t t = 0; t < n_d; ++t) f(first[s], other[t]);
     }

@@ -3,22 +3,55 @@
 #include <sys/resource.h>
 #include <unistd.h>
 
-#include <fstream>
+#include <algorithm>
+#include <cstdio>
 
 namespace grainflow {
 
+namespace {
+// /proc/self/statm: total, resident and shared (file-backed or shared-memory) sizes, in pages.
+struct Statm {
+  unsigned long total = 0, resident = 0, shared = 0;
+};
+
+Statm read_statm() {
+  Statm s;
+  if (std::FILE* f = std::fopen("/proc/self/statm", "r")) {
+    if (std::fscanf(f, "%lu %lu %lu", &s.total, &s.resident, &s.shared) != 3) s = {};
+    std::fclose(f);
+  }
+  return s;
+}
+
+std::size_t pages_to_bytes(unsigned long pages) {
+  return static_cast<std::size_t>(pages) * static_cast<std::size_t>(sysconf(_SC_PAGESIZE));
+}
+
+std::size_t anonymous_peak = 0;  // the process's own high-water mark, as ru_maxrss is
+}  // namespace
+
 std::size_t resident_bytes() {
-  // /proc/self/statm: total and resident sizes, in pages.
-  std::ifstream statm("/proc/self/statm");
-  std::size_t total_pages = 0, resident_pages = 0;
-  if (!(statm >> total_pages >> resident_pages)) return 0;
-  return resident_pages * static_cast<std::size_t>(sysconf(_SC_PAGESIZE));
+  return pages_to_bytes(read_statm().resident);
 }
 
 std::size_t peak_resident_bytes() {
   rusage usage{};
   if (getrusage(RUSAGE_SELF, &usage) != 0) return 0;
   return static_cast<std::size_t>(usage.ru_maxrss) * 1024;  // Linux reports kilobytes
+}
+
+std::size_t anonymous_resident_bytes() {
+  const Statm s = read_statm();
+  return pages_to_bytes(s.resident - std::min(s.resident, s.shared));
+}
+
+void sample_memory_peak() {
+  anonymous_peak = std::max(anonymous_peak, anonymous_resident_bytes());
+}
+
+std::size_t peak_anonymous_bytes() {
+  sample_memory_peak();
+  return anonymous_peak;
 }
 
 }  // namespace grainflow

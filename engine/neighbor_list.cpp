@@ -5,6 +5,8 @@
 #include <stdexcept>
 #include <utility>
 
+#include "engine/memory_usage.hpp"
+
 namespace grainflow {
 
 namespace {
@@ -83,9 +85,12 @@ void NeighborList::build(ParticleStore& p, CellGrid& grid, const WallIndex& wall
   grid.bin(p.x);
   build_pairs(p, grid, by_ids);
   build_walls(p, grid, wall_index, walls, t_s);
-  // The slots now hold every spring; the histories fill again at store_history().
+  // The slots now hold every spring; the histories fill again at store_history(). Until they
+  // are cleared both are held: the moment a run's memory peaks.
+  sample_memory_peak();
   p.history.clear_entries();
-  x_at_build_.assign(p.x.begin(), p.x.begin() + static_cast<std::ptrdiff_t>(n_local_));
+  x_at_build_.resize(n_local_);
+  for (std::size_t i = 0; i < n_local_; ++i) x_at_build_[i] = p.x[i].cast<float>();
   slots_at_build_ = springs_.size();
   built_ = true;
   ++builds_;
@@ -117,15 +122,15 @@ void NeighborList::build_pairs(const ParticleStore& p, const CellGrid& grid, boo
     with_ghosts += with_ghosts / 8;
   }
   clear_with_room(pairs_, local_only + with_ghosts);
-  std::vector<NeighborPair> with_ghost;  // after the pairs of two locals
-  with_ghost.reserve(with_ghosts);
+  clear_with_room(ghost_pairs_, with_ghosts);  // they go after the pairs of two locals
   for_each_pair_in_reach(p, grid, [&](std::uint32_t a, std::uint32_t b, bool locals) {
     const bool a_first = p.id[a] < p.id[b];
     const NeighborPair pair{a_first ? a : b, a_first ? b : a, kNoSpring};
-    (locals ? pairs_ : with_ghost).push_back(pair);
+    (locals ? pairs_ : ghost_pairs_).push_back(pair);
   });
   local_only_pairs_ = by_ids ? 0 : pairs_.size();
-  pairs_.insert(pairs_.end(), with_ghost.begin(), with_ghost.end());
+  pairs_.insert(pairs_.end(), ghost_pairs_.begin(), ghost_pairs_.end());
+  trim(ghost_pairs_);
   if (by_ids) sort_by_ids(pairs_, p);
   trim(pairs_);
   for (NeighborPair& pair : pairs_) pair.slot = spring_from(p.history, pair.i, p.id[pair.j]);
@@ -192,14 +197,15 @@ void NeighborList::store_history(ParticleStore& p) const {
 double NeighborList::max_displacement2_m2(const ParticleStore& p) const {
   double max2 = 0;
   for (std::size_t i = 0; i < n_local_; ++i)
-    max2 = std::max(max2, (p.x[i] - x_at_build_[i]).squaredNorm());
+    max2 = std::max(max2, (p.x[i] - x_at_build_[i].cast<double>()).squaredNorm());
   return max2;
 }
 
 std::size_t NeighborList::memory_bytes() const {
   return pairs_.capacity() * sizeof(NeighborPair) + wall_begin_.capacity() * sizeof(std::uint32_t) +
          wall_candidates_.capacity() * sizeof(WallCandidate) + springs_.capacity() * sizeof(Vec3) +
-         x_at_build_.capacity() * sizeof(Vec3);
+         x_at_build_.capacity() * sizeof(Eigen::Vector3f) +
+         ghost_pairs_.capacity() * sizeof(NeighborPair);
 }
 
 }  // namespace grainflow

@@ -29,6 +29,10 @@ struct WallCandidate {
 
 inline constexpr std::int32_t kNoSpring = -1;
 
+/// The build positions are kept in single precision (12 bytes a particle, not 24): a
+/// particle's distance from its rounded build position errs by at most this times |x|.
+inline constexpr double kBuildPositionRounding = 0x1p-24;
+
 /// The two parts of the list: the pairs of two locals, which can be evaluated while the
 /// ghosts' positions are still in flight, and the rest (in reproducible mode: every pair).
 enum class ListPart { kLocalOnly, kRest };
@@ -56,7 +60,8 @@ class NeighborList {
   /// canonical state), replacing what the histories held.
   void store_history(ParticleStore& p) const;
 
-  /// Largest distance any local has moved since the build, squared, m^2.
+  /// Largest distance any local has moved since the build, squared, m^2, as measured from
+  /// the build positions rounded to single precision (kBuildPositionRounding bounds the error).
   double max_displacement2_m2(const ParticleStore& p) const;
   double skin_m() const { return skin_m_; }
 
@@ -103,8 +108,9 @@ class NeighborList {
   std::vector<std::uint32_t> wall_begin_;  // n_local + 1 offsets into wall_candidates_
   std::vector<WallCandidate> wall_candidates_;
   std::vector<Vec3> springs_;  // width_ per slot; ended contacts' are stale until the next build
-  std::size_t slots_at_build_ = 0;  // springs_.size() after the build
-  std::vector<Vec3> x_at_build_;
+  std::size_t slots_at_build_ = 0;           // springs_.size() after the build
+  std::vector<Eigen::Vector3f> x_at_build_;  // locals' positions at the build, rounded
+  std::vector<NeighborPair> ghost_pairs_;    // build scratch, kept: pairs with a ghost
 };
 
 }  // namespace grainflow

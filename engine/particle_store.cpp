@@ -27,10 +27,13 @@ void compact(std::vector<T>& field, std::size_t first, const Runs& runs) {
   }
 }
 
+// The permuted copy keeps the array's capacity: an exact fit would be outgrown by the ghosts
+// right after a re-sort, reallocating every array, and leave holes in the heap each time.
 template <class T>
 void permute(std::vector<T>& field, std::span<const std::size_t> order) {
-  std::vector<T> sorted(field.size());
-  for (std::size_t k = 0; k < order.size(); ++k) sorted[k] = field[order[k]];
+  std::vector<T> sorted;
+  sorted.reserve(field.capacity());
+  for (std::size_t k = 0; k < order.size(); ++k) sorted.push_back(field[order[k]]);
   field.swap(sorted);
 }
 }  // namespace

@@ -248,7 +248,17 @@ void summarise_discharge(const CaseConfig& config, const DischargeMonitor& disch
                                                          d.orifice_size_m, mean_diameter_m);
 }
 
-void summarise_end(const Simulation& sim, double resident_before, RunSummary& s) {
+// Resident and anonymous memory summed over ranks, bytes.
+struct MemoryNow {
+  double resident = 0, anonymous = 0;
+};
+
+MemoryNow memory_before_particles(MPI_Comm comm) {
+  return {sum(static_cast<double>(resident_bytes()), comm),
+          sum(static_cast<double>(anonymous_resident_bytes()), comm)};
+}
+
+void summarise_end(const Simulation& sim, const MemoryNow& before, RunSummary& s) {
   const MPI_Comm comm = sim.view().comm;
   s.particles_final = sim.particle_count();
   s.steps = sim.step_count();
@@ -259,10 +269,12 @@ void summarise_end(const Simulation& sim, double resident_before, RunSummary& s)
           : 0;
   s.kinetic_energy_final_j = sim.kinetic_energy_j();
   s.rebalances = sim.rebalances();
-  s.resident_before_particles_bytes = resident_before;
+  s.resident_before_particles_bytes = before.resident;
   s.peak_resident_bytes = sum(static_cast<double>(peak_resident_bytes()), comm);
+  s.anonymous_before_particles_bytes = before.anonymous;
+  s.peak_anonymous_bytes = sum(static_cast<double>(peak_anonymous_bytes()), comm);
   s.engine_bytes = sum(static_cast<double>(sim.memory_bytes()), comm);
-  s.bytes_per_particle = s.particles_initial > 0 ? (s.peak_resident_bytes - resident_before) /
+  s.bytes_per_particle = s.particles_initial > 0 ? (s.peak_anonymous_bytes - before.anonymous) /
                                                        static_cast<double>(s.particles_initial)
                                                  : 0;
 }
@@ -272,7 +284,7 @@ void summarise_end(const Simulation& sim, double resident_before, RunSummary& s)
 RunSummary run_case(const CaseConfig& config, MPI_Comm comm,
                     const std::filesystem::path& output_dir, std::span<Observer* const> observers,
                     std::ostream& log, const std::optional<std::filesystem::path>& restart) {
-  const double resident_before = sum(static_cast<double>(resident_bytes()), comm);
+  const MemoryNow before = memory_before_particles(comm);
   if (is_root(comm))
     for (const std::filesystem::path& f : remove_stale_temporaries(output_dir))
       log << "removed " << f.string() << ", left by a run killed while writing a checkpoint"
@@ -311,7 +323,7 @@ RunSummary run_case(const CaseConfig& config, MPI_Comm comm,
   sim.finish();
   if (config.filling && filled) s.discharge_wall_time_s = seconds_since(discharge_start);
   s.wall_time_s = seconds_since(start);
-  summarise_end(sim, resident_before, s);
+  summarise_end(sim, before, s);
   s.imbalance_final = sim.final_imbalance();
   s.list_builds = sim.list_builds() - builds_before;
   if (own.discharge) summarise_discharge(config, *own.discharge, s);
@@ -337,6 +349,8 @@ void write_summary_json(const RunSummary& s, const std::filesystem::path& file) 
       << "  \"neighbour_list_builds\": " << s.list_builds << ",\n"
       << "  \"peak_resident_bytes\": " << s.peak_resident_bytes << ",\n"
       << "  \"resident_before_particles_bytes\": " << s.resident_before_particles_bytes << ",\n"
+      << "  \"peak_anonymous_bytes\": " << s.peak_anonymous_bytes << ",\n"
+      << "  \"anonymous_before_particles_bytes\": " << s.anonymous_before_particles_bytes << ",\n"
       << "  \"engine_bytes\": " << s.engine_bytes << ",\n"
       << "  \"bytes_per_particle\": " << s.bytes_per_particle;
   if (s.has_discharge)

@@ -31,11 +31,15 @@ struct RunSummary {
   std::int64_t rebalances = 0;
   std::int64_t list_builds = 0;  ///< neighbour-list builds in this run
   // Memory, summed over ranks: the peak resident size, what was resident before the particles
-  // were made (libraries, MPI), and the engine's particle, contact and list arrays at the end.
+  // were made (libraries, MPI), the same two of the anonymous memory (heap and private
+  // mappings, without the shared libraries' pages), and the engine's particle, contact and
+  // list arrays at the end.
   double peak_resident_bytes = 0;
   double resident_before_particles_bytes = 0;
+  double peak_anonymous_bytes = 0;
+  double anonymous_before_particles_bytes = 0;
   double engine_bytes = 0;
-  /// (peak - before) / particles: what each particle costs at the peak, B.
+  /// (anonymous peak - anonymous before) / particles: what each particle costs at the peak, B.
   double bytes_per_particle = 0;
   // Set only with a [discharge] table; otherwise 0 and left out of summary.json.
   bool has_discharge = false;

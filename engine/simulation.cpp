@@ -158,7 +158,9 @@ void Simulation::use_grid_of_my_box() {
   const Vec3 halo = Vec3::Constant(cell_size_m_);
   const Vec3 lo = (box.lo - halo).cwiseMax(config_.domain_min);
   const Vec3 hi = (box.hi + halo).cwiseMin(config_.domain_max);
+  // The old grid goes first: emplace would build the new one while the old is still held.
   wall_index_.reset();
+  grid_.reset();
   grid_.emplace(make_grid(config_, lo, hi, cell_size_m_));
   wall_index_.emplace(*grid_, walls_, max_radius_m_ + 0.5 * list_.skin_m());
   grid_box_ = box;
@@ -245,8 +247,12 @@ bool Simulation::rebuild_due(double max_displacement2_m2) {
   bool planes_moved = false;
   if (balancer_.due(step_))
     collectively([&] { planes_moved = balancer_.rebalance_if_needed(store_, decomposition_); });
-  const double half_skin = 0.5 * list_.skin_m();
-  return planes_moved || max_displacement2_m2 > half_skin * half_skin;
+  // The list measures displacements from its build positions rounded to single precision,
+  // each off by at most kBuildPositionRounding |x|, and |x| is bounded by the domain's corners.
+  const double largest_x_m =
+      config_.domain_min.cwiseAbs().cwiseMax(config_.domain_max.cwiseAbs()).norm();
+  const double half_skin = 0.5 * list_.skin_m() - kBuildPositionRounding * largest_x_m;
+  return planes_moved || half_skin <= 0 || max_displacement2_m2 > half_skin * half_skin;
 }
 
 void Simulation::step() {

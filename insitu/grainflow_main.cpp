@@ -68,7 +68,8 @@ void print_done(const grainflow::RunSummary& s) {
             << s.particle_steps_per_second << " particle-steps/s, " << s.list_builds
             << " neighbour-list builds" << std::endl;
   std::cout << std::setprecision(3) << "memory: " << s.bytes_per_particle
-            << " B per particle (peak RSS " << s.peak_resident_bytes / 1e9 << " GB on " << s.ranks
+            << " B per particle (anonymous memory at its peak less before the particles; peak RSS "
+            << s.peak_resident_bytes / 1e9 << " GB on " << s.ranks
             << (s.ranks == 1 ? " rank, " : " ranks, ") << s.resident_before_particles_bytes / 1e9
             << " GB of it before the particles; engine arrays "
             << s.engine_bytes / std::max<double>(1, s.particles_final) << " B per particle)"
