@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cstdlib>
-#include <fstream>
 #include <iomanip>
 #include <sstream>
 #include <string>
@@ -25,11 +24,11 @@
 
 #include "engine/communicator.hpp"
 #include "engine/errors.hpp"
+#include "engine/output_file.hpp"
 #include "insitu/catalyst_channels.hpp"
 #include "insitu/movie.hpp"
 #include "insitu/offscreen_display.hpp"
 #include "insitu/script_errors.hpp"
-#include "insitu/vtk_error_capture.hpp"
 
 #ifndef GRAINFLOW_RENDER_BACKEND
 #define GRAINFLOW_RENDER_BACKEND "X"
@@ -91,6 +90,20 @@ class WorkingDirectory {
   fs::path previous_;
 };
 
+// The first pipeline that failed in a round of calls on this rank (-1: none), and how.
+struct CallFailure {
+  int pipeline = -1;
+  bool write = false;  ///< a failed write (exit 1), else the script's own error (exit 2)
+  std::string error;
+};
+
+// Keeps the first failure of a round of calls: pipeline `i` reported `e`. A script's own error
+// wins over a failed write of the same call, which may only follow from it.
+void note_failure(CallFailure& first, std::size_t i, const ScriptCallErrors& e) {
+  if (first.pipeline >= 0 || (e.script.empty() && e.write.empty())) return;
+  first = {static_cast<int>(i), e.script.empty(), e.script.empty() ? e.write : e.script};
+}
+
 }  // namespace
 
 /// One pipeline script and what it cost.
@@ -117,11 +130,15 @@ struct CatalystAdaptor::Impl {
 
   void start();
   void output(const SimulationView& v, bool force);
+  CallFailure finalize_catalyst();
   void finish();
   void report(double movies_s, const std::vector<std::string>& movie_lines);
+  std::string cost_line(double wall_s, double insitu_s) const;
+  std::string insitu_json(double movies_s, double wall_s, double insitu_s) const;
   std::string context() const { return config.source_path + ": [insitu]"; }
   void fail_together(int my_failed, const std::string& my_error, const std::string& when,
                      int exit_code = kExitBadInput);
+  void fail_together(const CallFailure& mine, const std::string& at);
 
   const CaseConfig& config;
   InsituConfig insitu;
@@ -155,6 +172,7 @@ struct CatalystAdaptor::Impl {
   double finalize_s = 0;
   std::int64_t outputs = 0;
   std::int64_t skipped_empty = 0;
+  bool catalyst_finalized = false;
   bool finished = false;
 };
 
@@ -169,6 +187,13 @@ void CatalystAdaptor::Impl::fail_together(int my_failed, const std::string& my_e
     mine = {exit_code, context() + " pipeline " + p.script.string() + " " + when + ": " + my_error};
   }
   comm::throw_together(mine, comm);
+}
+
+// Collective: as above, for the first pipeline that failed in a round of calls (`at` says when).
+void CatalystAdaptor::Impl::fail_together(const CallFailure& mine, const std::string& at) {
+  fail_together(mine.pipeline, mine.error,
+                (mine.write ? "could not write its output" : "raised an error") + at,
+                mine.write ? kExitRunFailure : kExitBadInput);
 }
 
 void CatalystAdaptor::Impl::start() {
@@ -314,9 +339,7 @@ void CatalystAdaptor::Impl::output(const SimulationView& v, bool force) {
   // which script failed). Per pipeline: ran, failed, seconds.
   const std::size_t n = pipelines.size();
   std::vector<double> status(3 * n, 0.0);
-  std::string error;
-  int failed = -1;  // the first pipeline that failed here
-  bool write_failed = false;
+  CallFailure failed;  // the first pipeline that failed here
   {
     WorkingDirectory in_output(out);
     for (std::size_t i = 0; i < n; ++i) {
@@ -324,37 +347,23 @@ void CatalystAdaptor::Impl::output(const SimulationView& v, bool force) {
       for (unsigned k = 0; k < description->GetNumberOfInputDescriptions(); ++k)
         description->GetInputDescription(k)->Reset();
       if (!force && !p.pipeline->RequestDataDescription(description)) continue;
-      before_script_call(p.script);
       const double start = wall_time_s();
       int done = 0;
-      std::string write_error;
-      {
-        const VtkErrorCapture vtk(kWritingFileVariable);
-        done = p.pipeline->CoProcess(description);
-        write_error = last_write_error(vtk);
-      }
+      ScriptCallErrors e =
+          call_script(p.script, [&] { done = p.pipeline->CoProcess(description); });
       status[i] = 1;
       status[2 * n + i] = wall_time_s() - start;
-      std::string e = last_script_error();
-      if (e.empty() && !done) e = "its CoProcess reported a failure";
-      if (!e.empty() || !write_error.empty()) {
-        status[n + i] = 1;
-        if (failed < 0) {
-          // A script's own error first: a failed write may only follow from it.
-          write_failed = e.empty();
-          error = write_failed ? write_error : e;
-          failed = static_cast<int>(i);
-        }
-      }
+      if (e.script.empty() && !done) e.script = "its CoProcess reported a failure";
+      if (!e.script.empty() || !e.write.empty()) status[n + i] = 1;
+      note_failure(failed, i, e);
     }
   }
   MPI_Allreduce(MPI_IN_PLACE, status.data(), static_cast<int>(status.size()), MPI_DOUBLE, MPI_MAX,
                 comm);
   if (std::any_of(status.begin() + n, status.begin() + 2 * n, [](double f) { return f > 0; })) {
-    std::ostringstream when;
-    when << (write_failed ? "could not write its output" : "raised an error") << " at step "
-         << v.step << " (t = " << v.time_s << " s)";
-    fail_together(failed, error, when.str(), write_failed ? kExitRunFailure : kExitBadInput);
+    std::ostringstream at;
+    at << " at step " << v.step << " (t = " << v.time_s << " s)";
+    fail_together(failed, at.str());
   }
   for (std::size_t i = 0; i < n; ++i) {
     if (status[i] == 0) continue;
@@ -369,36 +378,67 @@ void CatalystAdaptor::Impl::output(const SimulationView& v, bool force) {
   calls_s += wall_time_s() - t1;
 }
 
-void CatalystAdaptor::Impl::finish() {
-  if (finished) return;
-  finished = true;
+// Finalises the pipelines, then Catalyst, once; returns the first pipeline whose Finalize failed
+// on this rank. A script's Finalize (a version-2 script's catalyst_finalize and summary table)
+// may still write files, and so may a pipeline's writers as it is destroyed: both are calls into
+// the script like CoProcess, watched alike.
+CallFailure CatalystAdaptor::Impl::finalize_catalyst() {
+  CallFailure first;
+  if (catalyst_finalized) return first;
+  catalyst_finalized = true;
   const double t0 = wall_time_s();
-  int mpi_finalized = 0;
-  MPI_Finalized(&mpi_finalized);
   {
     WorkingDirectory in_output(out);
-    for (PipelineRun& p : pipelines) {
-      if (p.pipeline) p.pipeline->Finalize();
-      p.pipeline = nullptr;
+    for (std::size_t i = 0; i < pipelines.size(); ++i) {
+      PipelineRun& p = pipelines[i];
+      if (!p.pipeline) continue;
+      note_failure(first, i, call_script(p.script, [&] {
+                     p.pipeline->Finalize();
+                     p.pipeline = nullptr;
+                   }));
     }
   }
   if (processor) {
     processor->Finalize();
     processor = nullptr;
   }
-  opaque_comm.reset();
-  if (comm != MPI_COMM_NULL && !mpi_finalized) MPI_Comm_free(&comm);
-  comm = MPI_COMM_NULL;
-  finalize_s = wall_time_s() - t0;
+  finalize_s += wall_time_s() - t0;
+  return first;
 }
 
+// Tears down what start() set up, once. After on_finish only the communicator is left; from the
+// destructor, when a failure is already stopping every rank, Catalyst's own failures go unsaid.
+void CatalystAdaptor::Impl::finish() {
+  if (finished) return;
+  finished = true;
+  finalize_catalyst();
+  opaque_comm.reset();
+  int mpi_finalized = 0;
+  MPI_Finalized(&mpi_finalized);
+  if (comm != MPI_COMM_NULL && !mpi_finalized) MPI_Comm_free(&comm);
+  comm = MPI_COMM_NULL;
+}
+
+// Collective: rank 0 logs what the in-situ work cost and writes OUTPUT/insitu.json; every rank
+// stops together when it cannot.
 void CatalystAdaptor::Impl::report(double movies_s, const std::vector<std::string>& movie_lines) {
-  const double wall = wall_time_s() - created_s - movies_s;
+  const double wall_s = wall_time_s() - created_s - movies_s;
   const double insitu_s = setup_s + handover_s + calls_s + finalize_s;
-  const double percent = wall > 0 ? 100.0 * insitu_s / wall : 0.0;
+  if (rank == 0) {
+    log << cost_line(wall_s, insitu_s) << std::endl;
+    for (const std::string& m : movie_lines) log << "in-situ: " << m << std::endl;
+  }
+  OutputFile json(out / "insitu.json");
+  json.open(comm);
+  json.write(insitu_json(movies_s, wall_s, insitu_s));
+  json.check(comm);
+}
+
+std::string CatalystAdaptor::Impl::cost_line(double wall_s, double insitu_s) const {
+  const double percent = wall_s > 0 ? 100.0 * insitu_s / wall_s : 0.0;
   std::ostringstream line;
   line << std::setprecision(3) << "in-situ: " << outputs << " Catalyst calls, " << insitu_s
-       << " s = " << percent << " % of the " << wall << " s wall time since it started (set-up "
+       << " s = " << percent << " % of the " << wall_s << " s wall time since it started (set-up "
        << setup_s << " s, data hand-over " << handover_s << " s, pipelines " << calls_s
        << " s, finalise " << finalize_s << " s)";
   for (const PipelineRun& p : pipelines) {
@@ -412,10 +452,12 @@ void CatalystAdaptor::Impl::report(double movies_s, const std::vector<std::strin
       line << " (first " << p.first_s << " s, then "
            << (p.total_s - p.first_s) / static_cast<double>(p.calls - 1) << " s)";
   }
-  log << line.str() << std::endl;
-  for (const std::string& m : movie_lines) log << "in-situ: " << m << std::endl;
+  return line.str();
+}
 
-  std::ofstream json(out / "insitu.json");
+std::string CatalystAdaptor::Impl::insitu_json(double movies_s, double wall_s,
+                                               double insitu_s) const {
+  std::ostringstream json;
   json << std::setprecision(6) << "{\n"
        << "  \"backend\": " << json_string(GRAINFLOW_RENDER_BACKEND) << ",\n"
        << "  \"rendering\": " << json_string(display ? display->description() : "") << ",\n"
@@ -428,8 +470,8 @@ void CatalystAdaptor::Impl::report(double movies_s, const std::vector<std::strin
        << "  \"pipelines_s\": " << calls_s << ",\n"
        << "  \"finalize_s\": " << finalize_s << ",\n"
        << "  \"insitu_s\": " << insitu_s << ",\n"
-       << "  \"wall_s\": " << wall << ",\n"
-       << "  \"insitu_fraction\": " << (wall > 0 ? insitu_s / wall : 0.0) << ",\n"
+       << "  \"wall_s\": " << wall_s << ",\n"
+       << "  \"insitu_fraction\": " << (wall_s > 0 ? insitu_s / wall_s : 0.0) << ",\n"
        << "  \"movies_s\": " << movies_s << ",\n"
        << "  \"pipelines\": [";
   for (std::size_t i = 0; i < pipelines.size(); ++i) {
@@ -442,6 +484,7 @@ void CatalystAdaptor::Impl::report(double movies_s, const std::vector<std::strin
          << ", \"max_s\": " << p.max_s << "}";
   }
   json << "\n  ]\n}\n";
+  return json.str();
 }
 
 CatalystAdaptor::CatalystAdaptor(const CaseConfig& config, MPI_Comm comm,
@@ -480,15 +523,16 @@ void CatalystAdaptor::on_step(const SimulationView& v) {
 void CatalystAdaptor::on_finish(const SimulationView& v) {
   Impl& m = *impl_;
   if (v.step != m.last_step) m.output(v, true);
-  m.finish();
+  m.fail_together(m.finalize_catalyst(), " when Catalyst finalised it");
   double movies_s = 0;
   std::vector<std::string> movie_lines;
   if (m.rank == 0) {
     const double t0 = wall_time_s();
     movie_lines = assemble_movies(m.out / "images", kMovieFps);
     movies_s = wall_time_s() - t0;
-    m.report(movies_s, movie_lines);
   }
+  m.report(movies_s, movie_lines);
+  m.finish();
 }
 
 }  // namespace grainflow::insitu

@@ -32,7 +32,9 @@ class CatalystAdaptor : public Observer {
   CatalystAdaptor(const CatalystAdaptor&) = delete;
   CatalystAdaptor& operator=(const CatalystAdaptor&) = delete;
 
-  // Each throws InputError on every rank, naming the script, when a pipeline raised an error.
+  // Each throws on every rank together: InputError naming the script when a pipeline raised an
+  // error, RunError naming the file when an image or extract could not be written (on_finish
+  // also: one written as Catalyst finalises a pipeline, a movie, insitu.json).
   void on_start(const SimulationView& v) override;
   void on_step(const SimulationView& v) override;
   void on_finish(const SimulationView& v) override;

@@ -33,4 +33,21 @@ std::string last_script_error();
 /// VTK reported during the call, in `vtk`), or empty. Exit code 1 (a failed write).
 std::string last_write_error(const VtkErrorCapture& vtk);
 
+/// What one call into a script reported: the script's own error (exit 2) and the output it could
+/// not write (exit 1), each empty if none.
+struct ScriptCallErrors {
+  std::string script;
+  std::string write;
+};
+
+/// Runs `call`, a call into `script` (a pipeline's CoProcess or Finalize: any of them may write
+/// files), with the hook told and VTK's errors captured, and returns what it reported.
+template <class F>
+ScriptCallErrors call_script(const std::filesystem::path& script, F&& call) {
+  before_script_call(script);
+  const VtkErrorCapture vtk(kWritingFileVariable);
+  call();
+  return {last_script_error(), last_write_error(vtk)};
+}
+
 }  // namespace grainflow::insitu

@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
-# Images and extracts that cannot be written stop a 2-rank run on every rank with exit 1 and one
+# In-situ output that cannot be written stops a 2-rank run on every rank with exit 1 and one
 # message naming the file, never a hang and never "done": a read-only file system and a full one
-# (small tmpfs) mounted where the built-in pipelines write (OUT/images, OUT/extracts). Skipped
-# (exit 77) where the test cannot mount a tmpfs.
+# (small tmpfs) mounted where the built-in pipelines write (OUT/images, OUT/extracts), where a
+# script writes when Catalyst finalises it, and under insitu.json (through a link into the
+# tmpfs). Skipped (exit 77) where the test cannot mount a tmpfs.
 # Usage: write_errors.sh GRAINFLOW MPIEXEC XVFB_RUN BASE_CASE OUT  (XVFB_RUN may be "")
 set -u
 grainflow=$1 mpiexec=$2 xvfb_run=$3 base_case=$4 out=$5
+here=$(cd "$(dirname "$0")" && pwd)
 fail() { echo "FAIL: $*" >&2; exit 1; }
 # shellcheck source=../support/failed_write_checks.sh
 source "$(dirname "$0")/../support/failed_write_checks.sh"
@@ -36,10 +38,12 @@ case_with() {
 
 launcher=()
 [[ -n $xvfb_run ]] && launcher=("$xvfb_run" -a -s "-screen 0 1280x1024x24 -noreset")
-# expect_failure NAME PIPELINES WHERE OPTIONS FILE: with a tmpfs mounted at OUT/NAME/WHERE
-# (mount OPTIONS; "full" fills it first), the run exits 1 with one message naming FILE.
+# expect_failure NAME PIPELINES WHERE OPTIONS FILE [LINK]: with a tmpfs mounted at OUT/NAME/WHERE
+# (mount OPTIONS; "full" fills it first), the run exits 1 with one message naming FILE. With
+# LINK, OUT/NAME/LINK is first made a link to a file of that name in the tmpfs: for a file that
+# is written next to others (insitu.json).
 expect_failure() {
-  local name=$1 pipelines=$2 where=$3 options=$4 file=$5
+  local name=$1 pipelines=$2 where=$3 options=$4 file=$5 link=${6:-}
   local run=$out/$name
   case_with "$pipelines" > "$out/$name.toml"
   if [[ $options == full ]]; then
@@ -47,6 +51,10 @@ expect_failure() {
     dd if=/dev/zero of="$run/$where/filler" bs=4k 2> /dev/null  # until the disk is full
   else
     mount_tmpfs "$run/$where" "$options"
+  fi
+  if [[ -n $link ]]; then
+    mkdir -p "$(dirname "$run/$link")"
+    ln -s "$run/$where/$(basename "$link")" "$run/$link"
   fi
   timeout 300 "${launcher[@]}" "$mpiexec" --oversubscribe -np 2 "$grainflow" run \
     "$out/$name.toml" -o "$run" > "$out/$name.log" 2>&1
@@ -60,4 +68,10 @@ expect_failure extracts_read_only '"extracts"' extracts ro,size=64k \
 # Full: the PNG writer says only "Ran out of disk space", the XML writers leave empty files.
 expect_failure images_full '"layers"' images full images/layers/layers_000000.png
 expect_failure extracts_full '"extracts"' extracts full extracts/particles/particles_000000
-echo "all failed image and extract writes reported"
+# A script's extract written when Catalyst finalises the pipeline (VTK's XML writer only prints
+# that it cannot open the file).
+expect_failure finalize_read_only "\"$here/finalize_writer.py\"" final ro,size=64k \
+  final/particles_0.vtp
+# insitu.json, written last.
+expect_failure insitu_json_full '"layers"' json_disk full insitu.json insitu.json
+echo "all failed in-situ writes reported"
