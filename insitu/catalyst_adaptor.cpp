@@ -524,13 +524,16 @@ void CatalystAdaptor::on_finish(const SimulationView& v) {
   Impl& m = *impl_;
   if (v.step != m.last_step) m.output(v, true);
   m.fail_together(m.finalize_catalyst(), " when Catalyst finalised it");
+  // Rank 0 holds the images (IceT composites them there) and runs ffmpeg; every rank learns
+  // whether the movies could be written.
   double movies_s = 0;
   std::vector<std::string> movie_lines;
-  if (m.rank == 0) {
+  comm::collectively(m.comm, [&] {
+    if (m.rank != 0) return;
     const double t0 = wall_time_s();
     movie_lines = assemble_movies(m.out / "images", kMovieFps);
     movies_s = wall_time_s() - t0;
-  }
+  });
   m.report(movies_s, movie_lines);
   m.finish();
 }

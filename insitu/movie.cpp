@@ -2,11 +2,15 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
+#include <fstream>
 #include <map>
 #include <optional>
 #include <utility>
 
+#include "engine/errors.hpp"
 #include "insitu/program_path.hpp"
 
 namespace grainflow::insitu {
@@ -23,6 +27,83 @@ std::optional<std::pair<std::string, long long>> split_frame_name(const std::fil
   if (!std::all_of(digits.begin(), digits.end(), [](unsigned char c) { return std::isdigit(c); }))
     return std::nullopt;
   return std::make_pair(stem.substr(0, underscore), std::stoll(digits));
+}
+
+// Errors only a write meets (the script hook's list, script_errors.cpp): a movie that fails with
+// one of them is a failed write; any other ffmpeg failure only costs the movie.
+constexpr int kWriteErrors[] = {ENOSPC, EROFS, EDQUOT, EFBIG, EIO};
+
+// The write error, as strerror's text, that `messages` (ffmpeg's, which spells errno values as
+// strerror does) or `code` name, or empty.
+std::string write_error(const std::string& messages, const std::error_code& code = {}) {
+  for (const int e : kWriteErrors) {
+    if (code.value() == e || messages.find(std::strerror(e)) != std::string::npos)
+      return std::strerror(e);
+  }
+  return {};
+}
+
+std::string first_line(const std::string& text) {
+  return text.substr(0, text.find('\n'));
+}
+
+// A directory of links that number a series' frames consecutively (ffmpeg wants consecutive
+// numbers; the frames are named by step), removed when it goes.
+class FrameLinks {
+ public:
+  FrameLinks(const std::filesystem::path& dir,
+             const std::vector<std::pair<long long, std::filesystem::path>>& frames)
+      : dir_(dir) {
+    std::filesystem::remove_all(dir_, error_);
+    std::filesystem::create_directories(dir_, error_);
+    for (std::size_t k = 0; k < frames.size() && !error_; ++k) {
+      char name[32];
+      std::snprintf(name, sizeof name, "%08zu.png", k);
+      std::filesystem::create_symlink(std::filesystem::absolute(frames[k].second), dir_ / name,
+                                      error_);
+    }
+  }
+  ~FrameLinks() {
+    std::error_code ignored;
+    std::filesystem::remove_all(dir_, ignored);
+  }
+  FrameLinks(const FrameLinks&) = delete;
+  FrameLinks& operator=(const FrameLinks&) = delete;
+
+  std::filesystem::path pattern() const { return dir_ / "%08d.png"; }
+  const std::error_code& error() const { return error_; }
+
+ private:
+  std::filesystem::path dir_;
+  std::error_code error_;
+};
+
+// Assembles one series into `movie`; returns the log line. Throws RunError naming the movie when
+// it cannot be written.
+std::string assemble_movie(const std::filesystem::path& ffmpeg, const std::filesystem::path& movie,
+                           const std::vector<std::pair<long long, std::filesystem::path>>& frames,
+                           int fps, const std::filesystem::path& log) {
+  const FrameLinks links(movie.parent_path() / (".frames_" + movie.stem().string()), frames);
+  if (const std::string e = write_error({}, links.error()); !e.empty())
+    throw RunError("cannot write " + movie.string() + ": " + e + " (making its frame links)");
+  // -xerror: on a full disk ffmpeg otherwise exits 0 after "Error writing trailer".
+  const ProgramRun run =
+      run_program(ffmpeg, {"-nostdin", "-y", "-xerror", "-loglevel", "error", "-framerate",
+                           std::to_string(fps), "-i", links.pattern().string(),
+                           // H.264 in yuv420p wants even sides.
+                           "-vf", "scale=trunc(iw/2)*2:trunc(ih/2)*2", "-c:v", "libx264",
+                           "-pix_fmt", "yuv420p", "-crf", "23", movie.string()});
+  // Kept for whoever wants ffmpeg's own words; not checked, since the movie's failure (a full
+  // disk would be the log's too) is reported by itself.
+  if (!run.output.empty()) std::ofstream(log, std::ios::app) << run.output;
+  if (run.status == 0)
+    return "movie " + movie.string() + " (" + std::to_string(frames.size()) + " frames, " +
+           std::to_string(fps) + " per second)";
+  if (const std::string e = write_error(run.output); !e.empty())
+    throw RunError("cannot write " + movie.string() + ": " + e +
+                   " (ffmpeg: " + first_line(run.output) + ")");
+  return "ffmpeg failed to make " + movie.string() + " (exit " + std::to_string(run.status) +
+         (run.output.empty() ? "" : ": " + first_line(run.output)) + "; see " + log.string() + ")";
 }
 
 }  // namespace
@@ -47,31 +128,7 @@ std::vector<std::string> assemble_movies(const std::filesystem::path& images_dir
     for (auto& [prefix, frames] : series) {
       if (frames.size() < 2) continue;
       std::sort(frames.begin(), frames.end());
-      // ffmpeg wants consecutive numbers; the frames are named by step. Number them through
-      // links in a scratch directory, removed afterwards.
-      const std::filesystem::path scratch = dir.path() / (".frames_" + prefix);
-      std::filesystem::remove_all(scratch, ec);
-      std::filesystem::create_directories(scratch, ec);
-      for (std::size_t k = 0; k < frames.size(); ++k) {
-        char name[32];
-        std::snprintf(name, sizeof name, "%08zu.png", k);
-        std::filesystem::create_symlink(std::filesystem::absolute(frames[k].second), scratch / name,
-                                        ec);
-      }
-      const std::filesystem::path movie = dir.path() / (prefix + ".mp4");
-      const int status = run_program(*ffmpeg,
-                                     {"-nostdin", "-y", "-loglevel", "error", "-framerate",
-                                      std::to_string(fps), "-i", (scratch / "%08d.png").string(),
-                                      // H.264 in yuv420p wants even sides.
-                                      "-vf", "scale=trunc(iw/2)*2:trunc(ih/2)*2", "-c:v", "libx264",
-                                      "-pix_fmt", "yuv420p", "-crf", "23", movie.string()},
-                                     log);
-      std::filesystem::remove_all(scratch, ec);
-      lines.push_back(status == 0
-                          ? "movie " + movie.string() + " (" + std::to_string(frames.size()) +
-                                " frames, " + std::to_string(fps) + " per second)"
-                          : "ffmpeg failed to make " + movie.string() + " (exit " +
-                                std::to_string(status) + "; see " + log.string() + ")");
+      lines.push_back(assemble_movie(*ffmpeg, dir.path() / (prefix + ".mp4"), frames, fps, log));
     }
   }
   return lines;

@@ -28,8 +28,25 @@ std::optional<std::filesystem::path> find_on_path(const std::string& name) {
   return std::nullopt;
 }
 
-int run_program(const std::filesystem::path& program, const std::vector<std::string>& args,
-                const std::filesystem::path& log_file) {
+namespace {
+
+// Everything readable from `fd` until its writers have closed it.
+std::string read_all(int fd) {
+  std::string text;
+  char buffer[4096];
+  for (;;) {
+    const ssize_t n = read(fd, buffer, sizeof buffer);
+    if (n > 0) {
+      text.append(buffer, static_cast<std::size_t>(n));
+    } else if (n == 0 || errno != EINTR) {
+      return text;
+    }
+  }
+}
+
+}  // namespace
+
+ProgramRun run_program(const std::filesystem::path& program, const std::vector<std::string>& args) {
   std::vector<std::string> storage;
   storage.push_back(program.filename().string());
   storage.insert(storage.end(), args.begin(), args.end());
@@ -37,21 +54,27 @@ int run_program(const std::filesystem::path& program, const std::vector<std::str
   for (std::string& a : storage) argv.push_back(a.data());
   argv.push_back(nullptr);
 
+  int pipe_fds[2];
+  if (pipe2(pipe_fds, O_CLOEXEC) != 0) return {};
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
   posix_spawn_file_actions_addopen(&actions, 0, "/dev/null", O_RDONLY, 0);
-  posix_spawn_file_actions_addopen(&actions, 1, log_file.c_str(), O_WRONLY | O_CREAT | O_APPEND,
-                                   0644);
-  posix_spawn_file_actions_adddup2(&actions, 1, 2);
+  posix_spawn_file_actions_adddup2(&actions, pipe_fds[1], 1);
+  posix_spawn_file_actions_adddup2(&actions, pipe_fds[1], 2);
   pid_t pid = -1;
   const int started = posix_spawn(&pid, program.c_str(), &actions, nullptr, argv.data(), environ);
   posix_spawn_file_actions_destroy(&actions);
-  if (started != 0) return -1;
+  close(pipe_fds[1]);  // the child's copies are all that keep the pipe open now
+  ProgramRun run;
+  if (started == 0) run.output = read_all(pipe_fds[0]);
+  close(pipe_fds[0]);
+  if (started != 0) return run;
   int status = 0;
   while (waitpid(pid, &status, 0) < 0) {
-    if (errno != EINTR) return -1;
+    if (errno != EINTR) return run;
   }
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  if (WIFEXITED(status)) run.status = WEXITSTATUS(status);
+  return run;
 }
 
 }  // namespace grainflow::insitu

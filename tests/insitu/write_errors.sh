@@ -2,8 +2,9 @@
 # In-situ output that cannot be written stops a 2-rank run on every rank with exit 1 and one
 # message naming the file, never a hang and never "done": a read-only file system and a full one
 # (small tmpfs) mounted where the built-in pipelines write (OUT/images, OUT/extracts), where a
-# script writes when Catalyst finalises it, and under insitu.json (through a link into the
-# tmpfs). Skipped (exit 77) where the test cannot mount a tmpfs.
+# script writes when Catalyst finalises it, and under insitu.json and an MP4 movie (through a
+# link into the tmpfs). Skipped (exit 77) where the test cannot mount a tmpfs; the movie cases
+# where ffmpeg is not on PATH.
 # Usage: write_errors.sh GRAINFLOW MPIEXEC XVFB_RUN BASE_CASE OUT  (XVFB_RUN may be "")
 set -u
 grainflow=$1 mpiexec=$2 xvfb_run=$3 base_case=$4 out=$5
@@ -39,16 +40,19 @@ case_with() {
 launcher=()
 [[ -n $xvfb_run ]] && launcher=("$xvfb_run" -a -s "-screen 0 1280x1024x24 -noreset")
 # expect_failure NAME PIPELINES WHERE OPTIONS FILE [LINK]: with a tmpfs mounted at OUT/NAME/WHERE
-# (mount OPTIONS; "full" fills it first), the run exits 1 with one message naming FILE. With
+# (mount OPTIONS; "full" fills it first, "nearly_full" all but one page of it), the run exits 1
+# with one message naming FILE. With
 # LINK, OUT/NAME/LINK is first made a link to a file of that name in the tmpfs: for a file that
-# is written next to others (insitu.json).
+# is written next to others (insitu.json, a movie).
 expect_failure() {
   local name=$1 pipelines=$2 where=$3 options=$4 file=$5 link=${6:-}
   local run=$out/$name
   case_with "$pipelines" > "$out/$name.toml"
-  if [[ $options == full ]]; then
+  if [[ $options == full || $options == nearly_full ]]; then
     mount_tmpfs "$run/$where" size=64k
-    dd if=/dev/zero of="$run/$where/filler" bs=4k 2> /dev/null  # until the disk is full
+    local count=()
+    [[ $options == nearly_full ]] && count=(count=15)
+    dd if=/dev/zero of="$run/$where/filler" bs=4k "${count[@]}" 2> /dev/null  # until it is full
   else
     mount_tmpfs "$run/$where" "$options"
   fi
@@ -74,4 +78,15 @@ expect_failure finalize_read_only "\"$here/finalize_writer.py\"" final ro,size=6
   final/particles_0.vtp
 # insitu.json, written last.
 expect_failure insitu_json_full '"layers"' json_disk full insitu.json insitu.json
+# Movies: ffmpeg, on rank 0, cannot write them. A disk that fills while ffmpeg writes (the movie
+# is about 15 KiB, one page is free) fails only its trailer, after which ffmpeg exits 0 unless
+# told not to.
+if command -v ffmpeg > /dev/null; then
+  expect_failure movie_read_only '"layers"' movie_disk ro,size=64k images/layers/layers.mp4 \
+    images/layers/layers.mp4
+  expect_failure movie_disk_fills '"layers"' movie_disk nearly_full images/layers/layers.mp4 \
+    images/layers/layers.mp4
+else
+  echo "SKIP (movie cases only): ffmpeg is not on PATH"
+fi
 echo "all failed in-situ writes reported"
