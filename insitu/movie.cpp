@@ -12,6 +12,7 @@
 
 #include "engine/errors.hpp"
 #include "insitu/program_path.hpp"
+#include "insitu/script_errors.hpp"
 
 namespace grainflow::insitu {
 namespace {
@@ -29,14 +30,11 @@ std::optional<std::pair<std::string, long long>> split_frame_name(const std::fil
   return std::make_pair(stem.substr(0, underscore), std::stoll(digits));
 }
 
-// Errors only a write meets (the script hook's list, script_errors.cpp): a movie that fails with
-// one of them is a failed write; any other ffmpeg failure only costs the movie.
-constexpr int kWriteErrors[] = {ENOSPC, EROFS, EDQUOT, EFBIG, EIO};
-
-// The write error, as strerror's text, that `messages` (ffmpeg's, which spells errno values as
-// strerror does) or `code` name, or empty.
+// A movie that fails with a write error (kWriteErrnos) is a failed write; any other ffmpeg
+// failure only costs the movie. The write error, as strerror's text, that `messages` (ffmpeg's,
+// which spells errno values as strerror does) or `code` name, or empty.
 std::string write_error(const std::string& messages, const std::error_code& code = {}) {
-  for (const int e : kWriteErrors) {
+  for (const int e : kWriteErrnos) {
     if (code.value() == e || messages.find(std::strerror(e)) != std::string::npos)
       return std::strerror(e);
   }

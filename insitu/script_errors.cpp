@@ -31,9 +31,6 @@ constexpr const char* kScriptVariable = "GRAINFLOW_PIPELINE_SCRIPT";
 constexpr const char* kErrorHook = R"py(
 import builtins as _grainflow_builtins, errno as _grainflow_errno
 import os as _grainflow_os, sys as _grainflow_sys
-# Errors only a write meets (a missing file or a denied one may be a read).
-_GRAINFLOW_WRITE_ERRNOS = {_grainflow_errno.ENOSPC, _grainflow_errno.EROFS,
-                           _grainflow_errno.EDQUOT, _grainflow_errno.EFBIG, _grainflow_errno.EIO}
 def _grainflow_write_failed(text):
     _grainflow_os.environ.setdefault("GRAINFLOW_WRITE_ERROR", text)
 def _grainflow_coprocessing_print(*args, **kwargs):
@@ -140,7 +137,11 @@ except OSError as _grainflow_error:
 }  // namespace
 
 bool install_script_error_hook() {
-  return vtkPythonInterpreter::RunSimpleString(kErrorHook) == 0;
+  // The errno set the hook tests, from the one C++ list.
+  std::string errnos = "_GRAINFLOW_WRITE_ERRNOS = {";
+  for (const int e : kWriteErrnos) errnos += std::to_string(e) + ", ";
+  errnos += "}\n";
+  return vtkPythonInterpreter::RunSimpleString((errnos + kErrorHook).c_str()) == 0;
 }
 
 // The error the hook recorded in the last call into a script, with where its traceback is.

@@ -2,12 +2,17 @@
 // What a call into a Catalyst pipeline script reported. Catalyst itself reports neither a
 // script's Python errors nor the files ParaView failed to write: a hook in Catalyst's Python
 // records both, in environment variables that these functions read back.
+#include <cerrno>
 #include <filesystem>
 #include <string>
 
 #include "insitu/vtk_error_capture.hpp"
 
 namespace grainflow::insitu {
+
+/// The errno values only a write meets (a missing or a denied file may be a read): a script's
+/// OSError or an ffmpeg message with one of them is a failed write (exit 1).
+inline constexpr int kWriteErrnos[] = {ENOSPC, EROFS, EDQUOT, EFBIG, EIO};
 
 /// The environment variable that names the file ParaView is writing while it writes one (for
 /// VtkErrorCapture).
