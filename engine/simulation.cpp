@@ -393,15 +393,18 @@ std::string Simulation::check_state(double& max_displacement2_m2) const {
 }
 
 void Simulation::resort() {
-  // Cell order (z, then y, then x) keeps neighbours close in memory. Called between
-  // migration and the ghost build, when the store holds no ghosts.
+  // Called between migration and the ghost build, when the store holds no ghosts. Cell order
+  // (z, then y, then x) keeps neighbours close in memory. In reproducible mode the pair loop
+  // walks the particles in id order (engine/neighbor_list), so they are stored in id order.
   if (!grid_) return;
   const std::size_t n = store_.n_local();
-  std::vector<std::size_t> cell(n), order(n);
-  for (std::size_t i = 0; i < n; ++i) cell[i] = grid_->cell_index(store_.x[i]);
+  std::vector<std::size_t> key(n), order(n);
+  const bool by_id = config_.decomposition.reproducible;
+  for (std::size_t i = 0; i < n; ++i)
+    key[i] = by_id ? store_.id[i] : grid_->cell_index(store_.x[i]);
   std::iota(order.begin(), order.end(), std::size_t{0});
   std::stable_sort(order.begin(), order.end(),
-                   [&](std::size_t a, std::size_t b) { return cell[a] < cell[b]; });
+                   [&](std::size_t a, std::size_t b) { return key[a] < key[b]; });
   store_.permute_locals(order);
 }
 
