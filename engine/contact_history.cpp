@@ -5,6 +5,7 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 #include "engine/errors.hpp"
 
@@ -36,6 +37,17 @@ const Vec3* ContactHistory::find(std::size_t i, std::uint64_t partner) const {
   return nullptr;
 }
 
+std::int64_t ContactHistory::find_entry(std::size_t i, std::uint64_t partner) const {
+  const std::uint32_t s = start_[i];
+  for (std::uint32_t k = s; k < s + count_[i]; ++k)
+    if (partner_[k] == partner) return k;
+  return -1;
+}
+
+std::vector<Vec3> ContactHistory::release_springs() {
+  return std::exchange(spring_, {});
+}
+
 std::uint32_t ContactHistory::reserve_run(std::size_t i, std::size_t n) {
   if (n > static_cast<std::size_t>(kMaxEntries))
     throw RunError("a particle owns " + std::to_string(n) + " contacts at once; at most " +
@@ -53,8 +65,13 @@ std::uint32_t ContactHistory::reserve_run(std::size_t i, std::size_t n) {
     throw RunError("contact history: more than 4e9 entries on one rank");
   start_[i] = static_cast<std::uint32_t>(partner_.size());
   count_[i] = static_cast<std::uint8_t>(n);
-  partner_.resize(partner_.size() + n);
-  spring_.resize(spring_.size() + spring_index(n), Vec3::Zero());
+  // By an eighth when full, not by doubling: these arrays are a large part of the memory.
+  const std::size_t entries = partner_.size() + n;
+  if (entries > partner_.capacity()) partner_.reserve(entries + entries / 8 + 64);
+  if (spring_index(entries) > spring_.capacity())
+    spring_.reserve(spring_index(entries + entries / 8 + 64));
+  partner_.resize(entries);
+  spring_.resize(spring_index(entries), Vec3::Zero());
   return start_[i];
 }
 
@@ -105,9 +122,11 @@ void ContactHistory::clear_entries() {
   live_ = 0;
 }
 
-void ContactHistory::assign_counts(std::span<const std::uint32_t> counts) {
+// Empties the history and lays out counts[i] entries per particle, contiguous in particle
+// order; returns the total.
+std::size_t ContactHistory::set_runs(std::span<const std::uint32_t> counts) {
   if (counts.size() != count_.size())
-    throw std::logic_error("ContactHistory::assign_counts needs one count per particle");
+    throw std::logic_error("ContactHistory: one count per particle needed");
   clear_entries();
   std::size_t total = 0;
   for (std::size_t i = 0; i < counts.size(); ++i) {
@@ -118,13 +137,27 @@ void ContactHistory::assign_counts(std::span<const std::uint32_t> counts) {
     count_[i] = static_cast<std::uint8_t>(counts[i]);
     total += counts[i];
   }
+  live_ = total;
+  return total;
+}
+
+void ContactHistory::assign_counts(std::span<const std::uint32_t> counts) {
+  const std::size_t total = set_runs(counts);
   // Room for the histories that migrants and ghosts bring before the next build, so that the
   // flat arrays do not double.
   partner_.reserve(total + total / 4 + 64);
   spring_.reserve(spring_index(total + total / 4 + 64));
   partner_.assign(total, 0);
   spring_.assign(spring_index(total), Vec3::Zero());
-  live_ = total;
+}
+
+void ContactHistory::assign(std::span<const std::uint32_t> counts,
+                            std::vector<std::uint64_t>&& partners, std::vector<Vec3>&& springs) {
+  const std::size_t total = set_runs(counts);
+  if (partners.size() != total || springs.size() != spring_index(total))
+    throw std::logic_error("ContactHistory::assign: not one partner and width() springs an entry");
+  partner_ = std::move(partners);
+  spring_ = std::move(springs);
 }
 
 void ContactHistory::remove(std::span<const std::uint8_t> keep) {

@@ -53,6 +53,12 @@ class ContactHistory {
   }
   /// The width() springs particle i holds for this partner, or nullptr.
   const Vec3* find(std::size_t i, std::uint64_t partner) const;
+  /// The index of particle i's entry for this partner in the flat arrays (its springs are
+  /// [index width(), (index + 1) width()) of release_springs()), or -1.
+  std::int64_t find_entry(std::size_t i, std::uint64_t partner) const;
+  /// Gives the flat spring array away (the neighbour list adopts it as its slots, so that the
+  /// springs are never held twice); the entries keep their partners until clear_entries().
+  std::vector<Vec3> release_springs();
 
   /// Replaces particle i's entries (width() springs each). Throws RunError past kMaxEntries.
   void set(std::size_t i, std::span<const std::uint64_t> partners, std::span<const Vec3> springs);
@@ -63,6 +69,10 @@ class ContactHistory {
   /// Replaces every particle's entries by counts[i] zero entries, contiguous in particle
   /// order, for the caller to fill through partners_to_fill / springs_to_fill.
   void assign_counts(std::span<const std::uint32_t> counts);
+  /// As assign_counts, but with the entries' partners and springs (width() per entry) moved
+  /// in, particle 0's first: exactly one per entry each.
+  void assign(std::span<const std::uint32_t> counts, std::vector<std::uint64_t>&& partners,
+              std::vector<Vec3>&& springs);
   std::span<std::uint64_t> partners_to_fill(std::size_t i) {
     return {partner_.data() + start_[i], count_[i]};
   }
@@ -96,6 +106,7 @@ class ContactHistory {
   }
   std::size_t entry_bytes() const { return sizeof(std::uint64_t) + spring_index(sizeof(Vec3)); }
   std::uint32_t reserve_run(std::size_t i, std::size_t n);
+  std::size_t set_runs(std::span<const std::uint32_t> counts);
   void compact();
 
   std::vector<std::uint32_t> start_;    // per particle: first entry in the flat arrays

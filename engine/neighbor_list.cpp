@@ -1,6 +1,7 @@
 #include "engine/neighbor_list.hpp"
 
 #include <algorithm>
+#include <array>
 #include <limits>
 #include <stdexcept>
 #include <utility>
@@ -25,6 +26,33 @@ void clear_with_room(std::vector<T>& v, std::size_t n) {
   if (v.capacity() >= n) return;
   std::vector<T>().swap(v);
   v.reserve(n);
+}
+
+// The slot of owner's entry for partner: the history's springs are the slots (adopted).
+std::int32_t slot_of(const ContactHistory& h, std::size_t owner, std::uint64_t partner) {
+  const std::int64_t e = h.find_entry(owner, partner);
+  return e < 0 ? kNoSpring : static_cast<std::int32_t>(e);
+}
+
+// Moves each live slot s to slot dest[s] (an injection of the live slots; -1: not live), in
+// place: cycle by cycle, each spring moved once, with one slot in hand.
+void move_slots(std::vector<Vec3>& springs, std::vector<std::int32_t>& dest, std::size_t width) {
+  std::array<Vec3, ContactHistory::kMaxWidth> carry;
+  const auto slot = [&](std::size_t k) {
+    return springs.begin() + static_cast<std::ptrdiff_t>(k * width);
+  };
+  const auto w = static_cast<std::ptrdiff_t>(width);
+  for (std::size_t s = 0; s < dest.size(); ++s) {
+    if (dest[s] < 0) continue;
+    std::copy(slot(s), slot(s) + w, carry.begin());
+    for (std::size_t cur = s;;) {
+      const auto d = static_cast<std::size_t>(dest[cur]);
+      dest[cur] = -1;
+      std::swap_ranges(carry.begin(), carry.begin() + w, slot(d));
+      if (dest[d] < 0) break;  // slot d was not live, or its spring has already moved on
+      cur = d;
+    }
+  }
 }
 
 // Pairs in lexicographic order of (id_i, id_j): a counting sort by the rank of id_i among the
@@ -58,15 +86,6 @@ std::int32_t NeighborList::new_spring() {
   return static_cast<std::int32_t>(slots);
 }
 
-std::int32_t NeighborList::spring_from(const ContactHistory& h, std::size_t owner,
-                                       std::uint64_t partner) {
-  const Vec3* s = h.find(owner, partner);
-  if (!s) return kNoSpring;
-  const std::int32_t slot = new_spring();
-  std::copy(s, s + width_, springs_.begin() + static_cast<std::ptrdiff_t>(first_of(slot)));
-  return slot;
-}
-
 void NeighborList::build(ParticleStore& p, CellGrid& grid, const WallIndex& wall_index,
                          const std::vector<PolygonWall>& walls, double t_s, bool by_ids) {
   if (p.size() > std::numeric_limits<std::uint32_t>::max())
@@ -74,19 +93,13 @@ void NeighborList::build(ParticleStore& p, CellGrid& grid, const WallIndex& wall
   if (p.history.width() != width_)
     throw std::logic_error("NeighborList::build: the history's width is not the list's");
   n_local_ = p.n_local();
-  // Room for every spring the histories hold and for as many contacts beginning before the
-  // next build as began since the last one (and a quarter more), so that the slots neither
-  // double in mid-run nor keep the stale slots of ended contacts.
-  // (At the first build, or after a quiet spell, an eighth of the springs.)
-  const auto width = static_cast<std::size_t>(width_);
-  const std::size_t held = p.history.entries() * width;  // in Vec3s, as springs_
-  const std::size_t begun = springs_.size() - std::min(springs_.size(), slots_at_build_);
-  clear_with_room(springs_, held + std::max(begun + begun / 4, held / 8) + 64 * width);
+  if (built_) begun_ = springs_.size() - std::min(springs_.size(), slots_at_build_);
+  adopt_springs(p.history);
   grid.bin(p.x);
   build_pairs(p, grid, by_ids);
   build_walls(p, grid, wall_index, walls, t_s);
-  // The slots now hold every spring; the histories fill again at store_history(). Until they
-  // are cleared both are held: the moment a run's memory peaks.
+  // The slots are the histories' springs; their partners go now, and the histories fill again
+  // at store_history() or hand_history_back(). Memory peaks here (pairs, slots and partners).
   sample_memory_peak();
   p.history.clear_entries();
   x_at_build_.resize(n_local_);
@@ -133,7 +146,26 @@ void NeighborList::build_pairs(const ParticleStore& p, const CellGrid& grid, boo
   trim(ghost_pairs_);
   if (by_ids) sort_by_ids(pairs_, p);
   trim(pairs_);
-  for (NeighborPair& pair : pairs_) pair.slot = spring_from(p.history, pair.i, p.id[pair.j]);
+  for (NeighborPair& pair : pairs_) pair.slot = slot_of(p.history, pair.i, p.id[pair.j]);
+}
+
+void NeighborList::adopt_springs(ContactHistory& h) {
+  // Room for as many contacts beginning before the next build as began since the last one (and
+  // a quarter more), so that the slots do not double in mid-run. (At the first build, or
+  // after a quiet spell, an eighth of the springs.) The stale slots of ended contacts go at
+  // hand_history_back().
+  const auto width = static_cast<std::size_t>(width_);
+  const std::size_t held = h.entries() * width;  // in Vec3s, as springs_
+  springs_ = h.release_springs();
+  if (springs_.size() / width >= static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max()))
+    throw std::length_error("NeighborList: more than 2^31 springs on one rank");
+  const std::size_t want = springs_.size() + std::max(begun_ + begun_ / 4, held / 8) + 64 * width;
+  if (springs_.capacity() < want) {
+    std::vector<Vec3> larger;
+    larger.reserve(want);
+    larger.assign(springs_.begin(), springs_.end());
+    springs_.swap(larger);
+  }
 }
 
 void NeighborList::build_walls(const ParticleStore& p, const CellGrid& grid,
@@ -147,33 +179,37 @@ void NeighborList::build_walls(const ParticleStore& p, const CellGrid& grid,
     const double reach = p.radius[i] + 0.5 * skin_m_;
     for (const std::uint32_t k : wall_index.near(grid.cell_of(i))) {
       if (!walls[k].present_at(t_s) || walls[k].distance(p.x[i]) >= reach) continue;
-      wall_candidates_.push_back({k, spring_from(p.history, i, wall_key(k))});
+      wall_candidates_.push_back({k, slot_of(p.history, i, wall_key(k))});
     }
   }
   wall_begin_[n_local_] = static_cast<std::uint32_t>(wall_candidates_.size());
   trim(wall_candidates_);
 }
 
-void NeighborList::store_history(ParticleStore& p) const {
-  if (!built_) return;
+NeighborList::HistoryLayout NeighborList::history_layout(const ParticleStore& p) const {
   if (p.n_local() != n_local_)
     throw std::logic_error("NeighborList::store_history: the locals changed since the build");
-  // Springs grouped by owner (a counting sort straight into the history), each owner's in
-  // increasing key order: the history then does not depend on the order of the list.
-  std::vector<std::uint32_t> count(p.size(), 0);
+  // Springs grouped by owner (a counting sort), each owner's in increasing key order: the
+  // history then does not depend on the order of the list.
+  HistoryLayout h;
+  h.counts.assign(p.size(), 0);
   for (const NeighborPair& pair : pairs_)
-    if (pair.slot != kNoSpring && pair.i < n_local_) ++count[pair.i];
+    if (pair.slot != kNoSpring && pair.i < n_local_) ++h.counts[pair.i];
   for (std::size_t i = 0; i < n_local_; ++i)
     for (std::uint32_t c = wall_begin_[i]; c < wall_begin_[i + 1]; ++c)
-      count[i] += wall_candidates_[c].slot != kNoSpring;
-  p.history.assign_counts(count);
-  std::fill(count.begin(), count.end(), 0);  // now: entries filled so far
-  const auto width = static_cast<std::size_t>(width_);
+      h.counts[i] += wall_candidates_[c].slot != kNoSpring;
+  std::vector<std::uint32_t> start(p.size() + 1, 0);
+  for (std::size_t i = 0; i < p.size(); ++i) start[i + 1] = start[i] + h.counts[i];
+  const std::size_t total = start.back();
+  // Room for the histories that migrants and ghosts bring before the next build.
+  h.partners.reserve(total + total / 4 + 64);
+  h.partners.resize(total);
+  h.slot_of_entry.resize(total);
+  std::vector<std::uint32_t> next(start.begin(), start.end() - 1);
   const auto put = [&](std::size_t i, std::uint64_t key, std::int32_t slot) {
-    const std::uint32_t k = count[i]++;
-    p.history.partners_to_fill(i)[k] = key;
-    const auto first = springs_.begin() + static_cast<std::ptrdiff_t>(first_of(slot));
-    std::copy(first, first + width_, p.history.springs_to_fill(i).begin() + k * width);
+    const std::uint32_t e = next[i]++;
+    h.partners[e] = key;
+    h.slot_of_entry[e] = slot;
   };
   for (const NeighborPair& pair : pairs_)
     if (pair.slot != kNoSpring && pair.i < n_local_) put(pair.i, p.id[pair.j], pair.slot);
@@ -182,16 +218,42 @@ void NeighborList::store_history(ParticleStore& p) const {
       if (wall_candidates_[c].slot != kNoSpring)
         put(i, wall_key(wall_candidates_[c].wall), wall_candidates_[c].slot);
   // Insertion sort by key: a particle owns a handful of contacts.
-  for (std::size_t i = 0; i < n_local_; ++i) {
-    const std::span<std::uint64_t> keys = p.history.partners_to_fill(i);
-    const std::span<Vec3> springs = p.history.springs_to_fill(i);
-    for (std::size_t s = 1; s < keys.size(); ++s)
-      for (std::size_t u = s; u > 0 && keys[u] < keys[u - 1]; --u) {
-        std::swap(keys[u], keys[u - 1]);
-        std::swap_ranges(springs.begin() + u * width, springs.begin() + (u + 1) * width,
-                         springs.begin() + (u - 1) * width);
+  for (std::size_t i = 0; i < n_local_; ++i)
+    for (std::uint32_t s = start[i] + 1; s < start[i + 1]; ++s)
+      for (std::uint32_t u = s; u > start[i] && h.partners[u] < h.partners[u - 1]; --u) {
+        std::swap(h.partners[u], h.partners[u - 1]);
+        std::swap(h.slot_of_entry[u], h.slot_of_entry[u - 1]);
       }
+  return h;
+}
+
+void NeighborList::store_history(ParticleStore& p) const {
+  if (!built_) return;
+  HistoryLayout h = history_layout(p);
+  std::vector<Vec3> springs;
+  springs.reserve(h.partners.capacity() * static_cast<std::size_t>(width_));
+  for (const std::int32_t slot : h.slot_of_entry) {
+    const auto first = springs_.begin() + static_cast<std::ptrdiff_t>(first_of(slot));
+    springs.insert(springs.end(), first, first + width_);
   }
+  p.history.assign(h.counts, std::move(h.partners), std::move(springs));
+}
+
+void NeighborList::hand_history_back(ParticleStore& p) {
+  if (!built_) return;
+  HistoryLayout h = history_layout(p);
+  const auto width = static_cast<std::size_t>(width_);
+  begun_ = springs_.size() - std::min(springs_.size(), slots_at_build_);
+  std::vector<std::int32_t> dest(springs_.size() / width, -1);
+  for (std::size_t e = 0; e < h.slot_of_entry.size(); ++e)
+    dest[static_cast<std::size_t>(h.slot_of_entry[e])] = static_cast<std::int32_t>(e);
+  std::vector<std::int32_t>().swap(h.slot_of_entry);
+  move_slots(springs_, dest, width);
+  sample_memory_peak();  // the other moment of the peak: slots, pairs and the new partners
+  springs_.resize(h.partners.size() * width);
+  p.history.assign(h.counts, std::move(h.partners), std::move(springs_));
+  springs_ = {};
+  built_ = false;
 }
 
 double NeighborList::max_displacement2_m2(const ParticleStore& p) const {

@@ -49,16 +49,21 @@ class NeighborList {
   explicit NeighborList(double skin_m, int history_width = 1)
       : skin_m_(skin_m), width_(history_width) {}
 
-  /// Builds the lists for the store's locals and ghosts (grid binned on all of them) and moves
-  /// every spring from the store's history into a slot, leaving the history empty. The pairs
+  /// Builds the lists for the store's locals and ghosts (grid binned on all of them) and takes
+  /// the store's history's springs as its slots (each pair gets its entry's), leaving the
+  /// history empty. The pairs
   /// of two locals come first (ListPart::kLocalOnly). With `by_ids`, all pairs are in kRest,
   /// ordered by (id_i, id_j): each particle then meets its partners in increasing id order,
   /// whatever the storage order (reproducible mode).
   void build(ParticleStore& p, CellGrid& grid, const WallIndex& wall_index,
              const std::vector<PolygonWall>& walls, double t_s, bool by_ids);
   /// Writes the springs in use back into the histories of the locals that own them (the
-  /// canonical state), replacing what the histories held.
+  /// canonical state), replacing what the histories held. The list stays as it was (a
+  /// checkpoint in mid-run).
   void store_history(ParticleStore& p) const;
+  /// As store_history, but the slots themselves become the histories' springs, moved into
+  /// place, so that the springs are never held twice; the list is empty until the next build.
+  void hand_history_back(ParticleStore& p);
 
   /// Largest distance any local has moved since the build, squared, m^2, as measured from
   /// the build positions rounded to single precision (kBuildPositionRounding bounds the error).
@@ -96,7 +101,15 @@ class NeighborList {
   void build_pairs(const ParticleStore& p, const CellGrid& grid, bool by_ids);
   void build_walls(const ParticleStore& p, const CellGrid& grid, const WallIndex& wall_index,
                    const std::vector<PolygonWall>& walls, double t_s);
-  std::int32_t spring_from(const ContactHistory& h, std::size_t owner, std::uint64_t partner);
+  /// The histories' entries as store_history lays them out (one run per owner, in key
+  /// order): the counts, the partners, and the slot that holds each entry's springs.
+  struct HistoryLayout {
+    std::vector<std::uint32_t> counts;
+    std::vector<std::uint64_t> partners;
+    std::vector<std::int32_t> slot_of_entry;
+  };
+  HistoryLayout history_layout(const ParticleStore& p) const;
+  void adopt_springs(ContactHistory& h);
 
   double skin_m_;
   int width_;
@@ -109,6 +122,7 @@ class NeighborList {
   std::vector<WallCandidate> wall_candidates_;
   std::vector<Vec3> springs_;  // width_ per slot; ended contacts' are stale until the next build
   std::size_t slots_at_build_ = 0;           // springs_.size() after the build
+  std::size_t begun_ = 0;                    // slots of contacts begun between the last two builds
   std::vector<Eigen::Vector3f> x_at_build_;  // locals' positions at the build, rounded
   std::vector<NeighborPair> ghost_pairs_;    // build scratch, kept: pairs with a ghost
 };

@@ -168,7 +168,7 @@ void Simulation::use_grid_of_my_box() {
 
 void Simulation::rebuild(double& comm_s) {
   // The springs go back to their owners, which may now move to other ranks.
-  list_.store_history(store_);
+  list_.hand_history_back(store_);
   store_.clear_ghosts();
   double start = wall_time_s();
   exchange_.migrate(store_, decomposition_);
@@ -398,13 +398,18 @@ void Simulation::resort() {
   // walks the particles in id order (engine/neighbor_list), so they are stored in id order.
   if (!grid_) return;
   const std::size_t n = store_.n_local();
-  std::vector<std::size_t> key(n), order(n);
-  const bool by_id = config_.decomposition.reproducible;
-  for (std::size_t i = 0; i < n; ++i)
-    key[i] = by_id ? store_.id[i] : grid_->cell_index(store_.x[i]);
+  std::vector<std::size_t> order(n);
   std::iota(order.begin(), order.end(), std::size_t{0});
-  std::stable_sort(order.begin(), order.end(),
-                   [&](std::size_t a, std::size_t b) { return key[a] < key[b]; });
+  if (config_.decomposition.reproducible) {
+    std::sort(order.begin(), order.end(),
+              [&](std::size_t a, std::size_t b) { return store_.id[a] < store_.id[b]; });
+  } else {
+    std::vector<std::uint32_t> cell(n);
+    for (std::size_t i = 0; i < n; ++i)
+      cell[i] = static_cast<std::uint32_t>(grid_->cell_index(store_.x[i]));
+    std::stable_sort(order.begin(), order.end(),
+                     [&](std::size_t a, std::size_t b) { return cell[a] < cell[b]; });
+  }
   store_.permute_locals(order);
 }
 
