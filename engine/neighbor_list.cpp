@@ -98,6 +98,7 @@ void NeighborList::build(ParticleStore& p, CellGrid& grid, const WallIndex& wall
   grid.bin(p.x);
   build_pairs(p, grid, by_ids);
   build_walls(p, grid, wall_index, walls, t_s);
+  order_slots_as_list();
   // The slots are the histories' springs; their partners go now, and the histories fill again
   // at store_history() or hand_history_back(). Memory peaks here (pairs, slots and partners).
   sample_memory_peak();
@@ -147,6 +148,24 @@ void NeighborList::build_pairs(const ParticleStore& p, const CellGrid& grid, boo
   if (by_ids) sort_by_ids(pairs_, p);
   trim(pairs_);
   for (NeighborPair& pair : pairs_) pair.slot = slot_of(p.history, pair.i, p.id[pair.j]);
+}
+
+void NeighborList::order_slots_as_list() {
+  // The adopted slots are in the histories' order (by owner, then partner); the force loop
+  // walks the pairs, then each local's walls, and reads every slot it meets: in that order the
+  // slots stream through the cache, as the copied slots of the old list did.
+  const auto width = static_cast<std::size_t>(width_);
+  std::vector<std::int32_t> dest(springs_.size() / width, -1);
+  std::int32_t next = 0;
+  const auto renumber = [&](std::int32_t& slot) {
+    if (slot == kNoSpring) return;
+    dest[static_cast<std::size_t>(slot)] = next;
+    slot = next++;
+  };
+  for (NeighborPair& pair : pairs_) renumber(pair.slot);
+  for (WallCandidate& c : wall_candidates_) renumber(c.slot);
+  move_slots(springs_, dest, width);
+  springs_.resize(static_cast<std::size_t>(next) * width);  // the rest: springs no pair holds
 }
 
 void NeighborList::adopt_springs(ContactHistory& h) {

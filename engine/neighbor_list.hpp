@@ -110,6 +110,7 @@ class NeighborList {
   };
   HistoryLayout history_layout(const ParticleStore& p) const;
   void adopt_springs(ContactHistory& h);
+  void order_slots_as_list();
 
   double skin_m_;
   int width_;

@@ -27,25 +27,15 @@ void compact(std::vector<T>& field, std::size_t first, const Runs& runs) {
   }
 }
 
-// new[k] = old[order[k]], in place, cycle by cycle: a re-sort that copied each array would
-// hold it twice, the largest transient of a run.
+// The permuted copy keeps the array's capacity: an exact fit would be outgrown by the ghosts
+// right after a re-sort, reallocating every array. (Permuting in place, cycle by cycle, saves
+// the copy's 24 B a particle, but made the next steps' pair loop 10 % slower at 100k spheres.)
 template <class T>
-void permute(std::vector<T>& field, std::span<const std::size_t> order, std::vector<bool>& done) {
-  done.assign(order.size(), false);
-  for (std::size_t start = 0; start < order.size(); ++start) {
-    if (done[start]) continue;
-    const T first = field[start];
-    for (std::size_t k = start;;) {
-      done[k] = true;
-      const std::size_t from = order[k];
-      if (from == start) {
-        field[k] = first;
-        break;
-      }
-      field[k] = field[from];
-      k = from;
-    }
-  }
+void permute(std::vector<T>& field, std::span<const std::size_t> order) {
+  std::vector<T> sorted;
+  sorted.reserve(field.capacity());
+  for (std::size_t k = 0; k < order.size(); ++k) sorted.push_back(field[order[k]]);
+  field.swap(sorted);
 }
 }  // namespace
 
@@ -151,9 +141,7 @@ void ParticleStore::permute_locals(std::span<const std::size_t> order) {
   if (order.size() != n_local_ || n_ghost() != 0)
     throw std::logic_error(
         "ParticleStore::permute_locals needs a permutation of the locals and no ghosts");
-  std::vector<bool> done;
-  for_each_stored(*this, kAllFields,
-                  [&](const auto&, auto& array) { permute(array, order, done); });
+  for_each_stored(*this, kAllFields, [&](const auto&, auto& array) { permute(array, order); });
   history.permute(order);
 }
 
