@@ -149,9 +149,55 @@ class TextScanner {
   std::size_t part_bytes_ = 0;
 };
 
+// Bytes of the well-formed UTF-8 sequence at text[i] (RFC 3629: no overlong forms, no
+// surrogates, nothing past U+10FFFF), or 0.
+std::size_t utf8_sequence(std::string_view text, std::size_t i) {
+  const auto byte = [&](std::size_t k) { return static_cast<unsigned char>(text[i + k]); };
+  const unsigned char b = byte(0);
+  if (b < 0x80) return 1;
+  std::size_t n = 0;
+  unsigned char lo = 0x80, hi = 0xBF;  // the allowed range of the second byte
+  if (b >= 0xC2 && b <= 0xDF) {
+    n = 2;
+  } else if (b >= 0xE0 && b <= 0xEF) {
+    n = 3;
+    if (b == 0xE0) lo = 0xA0;
+    if (b == 0xED) hi = 0x9F;
+  } else if (b >= 0xF0 && b <= 0xF4) {
+    n = 4;
+    if (b == 0xF0) lo = 0x90;
+    if (b == 0xF4) hi = 0x8F;
+  } else {
+    return 0;
+  }
+  if (i + n > text.size() || byte(1) < lo || byte(1) > hi) return 0;
+  for (std::size_t k = 2; k < n; ++k)
+    if ((byte(k) & 0xC0) != 0x80) return 0;
+  return n;
+}
+
+// TOML is UTF-8, and toml11 3.7 reads past its buffer when it reports a bad sequence inside
+// a multi-line literal string (found by the case-reader fuzzer): refused here first.
+void check_utf8(std::string_view text, const std::string& file) {
+  int line = 1;
+  for (std::size_t i = 0; i < text.size();) {
+    const std::size_t n = utf8_sequence(text, i);
+    if (n == 0) {
+      static constexpr char kHex[] = "0123456789abcdef";
+      const auto b = static_cast<unsigned char>(text[i]);
+      throw InputError(file + ":" + std::to_string(line) +
+                       ": expected UTF-8 text (a TOML file is UTF-8), got the byte 0x" +
+                       kHex[b >> 4] + kHex[b & 0xF] + " out of sequence");
+    }
+    if (text[i] == '\n') ++line;
+    i += n;
+  }
+}
+
 }  // namespace
 
 void check_case_text(std::string_view text, const std::string& file) {
+  check_utf8(text, file);
   TextScanner(text, file).run();
 }
 

@@ -19,10 +19,10 @@ inline constexpr int kMaxCaseKeyParts = 32;
 inline constexpr std::size_t kMaxCaseStringBytes = 4096;
 
 /// Throws InputError "FILE:LINE: KEY: expected ..." when `text` (the content of the case file
-/// `file`) nests arrays and inline tables deeper than kMaxCaseNesting, has a key of more than
-/// kMaxCaseKeyParts parts, or a string longer than kMaxCaseStringBytes. KEY is the dotted key
-/// of the entry in which it happens, as far as a scan without parsing can tell. Text that is
-/// not valid TOML is left for the parser to report.
+/// `file`) is not well-formed UTF-8, nests arrays and inline tables deeper than kMaxCaseNesting,
+/// has a key of more than kMaxCaseKeyParts parts, or a string longer than kMaxCaseStringBytes. KEY
+/// is the dotted key of the entry in which it happens, as far as a scan without parsing can tell.
+/// Text that is not valid TOML is left for the parser to report.
 void check_case_text(std::string_view text, const std::string& file);
 
 }  // namespace grainflow

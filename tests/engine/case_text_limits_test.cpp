@@ -80,6 +80,19 @@ TEST(CaseTextLimits, RefusesLongStringsAtTheirFirstLine) {
             "t.toml:2: case.name: expected a string of at most 4096 bytes, got 4098");
 }
 
+TEST(CaseTextLimits, AcceptsUtf8AndRefusesMalformedSequencesNamingTheLine) {
+  // Two-, three- and four-byte characters (mu, an en dash, a musical G clef) pass.
+  EXPECT_EQ(refusal("# \xce\xbc \xe2\x80\x93 \xf0\x9d\x84\x9e\nname = '''\xce\xbc'''\n"), "");
+  const std::string expected =
+      "t.toml:2: expected UTF-8 text (a TOML file is UTF-8), got the byte 0x";
+  EXPECT_EQ(refusal("a = 1\nname = '''\xe5x'''\n"), expected + "e5 out of sequence");  // cut short
+  EXPECT_EQ(refusal("a = 1\n# \x80\n"), expected + "80 out of sequence");  // a lone continuation
+  EXPECT_EQ(refusal("a = 1\n# \xc0\xaf\n"), expected + "c0 out of sequence");      // overlong '/'
+  EXPECT_EQ(refusal("a = 1\n# \xed\xa0\x80\n"), expected + "ed out of sequence");  // a surrogate
+  EXPECT_EQ(refusal("a = 1\n# \xf4\x90\x80\x80\n"), expected + "f4 out of sequence");  // > U+10FFFF
+  EXPECT_EQ(refusal("a = 1\n# \xe2\x80"), expected + "e2 out of sequence");            // at the end
+}
+
 TEST(CaseTextLimits, ReadCaseFileRefusesAFileBeyondTheBound) {
   const std::filesystem::path path =
       std::filesystem::temp_directory_path() / "grainflow_case_text_limits_big.toml";
