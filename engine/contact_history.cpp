@@ -31,10 +31,8 @@ void ContactHistory::resize(std::size_t n) {
 }
 
 const Vec3* ContactHistory::find(std::size_t i, std::uint64_t partner) const {
-  const std::uint32_t s = start_[i];
-  for (std::uint32_t k = s; k < s + count_[i]; ++k)
-    if (partner_[k] == partner) return &spring_[spring_index(k)];
-  return nullptr;
+  const std::int64_t k = find_entry(i, partner);
+  return k < 0 ? nullptr : &spring_[spring_index(static_cast<std::size_t>(k))];
 }
 
 std::int64_t ContactHistory::find_entry(std::size_t i, std::uint64_t partner) const {
