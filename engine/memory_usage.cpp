@@ -1,6 +1,9 @@
 #include "engine/memory_usage.hpp"
 
 #include <sys/resource.h>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 #include <unistd.h>
 
 #include <algorithm>
@@ -29,6 +32,14 @@ std::size_t pages_to_bytes(unsigned long pages) {
 
 std::size_t anonymous_peak = 0;  // the process's own high-water mark, as ru_maxrss is
 }  // namespace
+
+void return_large_blocks_when_freed() {
+#if defined(__GLIBC__)
+  // Setting the threshold also stops glibc from raising it (mallopt(3), M_MMAP_THRESHOLD).
+  constexpr int kThresholdBytes = 256 * 1024;
+  mallopt(M_MMAP_THRESHOLD, kThresholdBytes);
+#endif
+}
 
 std::size_t resident_bytes() {
   return pages_to_bytes(read_statm().resident);

@@ -4,6 +4,12 @@
 
 namespace grainflow {
 
+/// Makes the allocator give every large block (the particle arrays, the neighbour list, the
+/// message buffers) its own mapping, returned to the system when freed. glibc's default raises
+/// that threshold to the largest block freed so far, after which blocks of a few MB come from
+/// the heap and, freed, stay resident (up to 110 B a particle on the 100k hopper). Call once,
+/// before the particles are made.
+void return_large_blocks_when_freed();
 /// Resident set size now, bytes (0 where the system does not say).
 std::size_t resident_bytes();
 /// Largest resident set size so far (the high-water mark), bytes.

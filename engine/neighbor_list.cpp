@@ -13,18 +13,18 @@ namespace grainflow {
 namespace {
 // Spare capacity kept when a list shrinks: rebuilding at about the same size must not
 // reallocate, but a list that once grew must not hold twice its size for the rest of the run.
-template <class T>
-void trim(std::vector<T>& v) {
+template <class T, class A>
+void trim(std::vector<T, A>& v) {
   if (v.capacity() > v.size() + v.size() / 2 + 64) v.shrink_to_fit();
 }
 
 // Empties v with room for n: the old storage is freed before the new is taken, so that the two
 // are never held at once (reserve alone would copy over, holding both).
-template <class T>
-void clear_with_room(std::vector<T>& v, std::size_t n) {
+template <class T, class A>
+void clear_with_room(std::vector<T, A>& v, std::size_t n) {
   v.clear();
   if (v.capacity() >= n) return;
-  std::vector<T>().swap(v);
+  std::vector<T, A>().swap(v);
   v.reserve(n);
 }
 
@@ -58,7 +58,7 @@ void move_slots(std::vector<Vec3>& springs, std::vector<std::int32_t>& dest, std
 // Pairs in lexicographic order of (id_i, id_j): a counting sort by the rank of id_i among the
 // store's ids (one sort of the particles, not of the pairs), then each particle's few partners
 // by id.
-void sort_by_ids(std::vector<NeighborPair>& pairs, const ParticleStore& p) {
+void sort_by_ids(PairVector& pairs, const ParticleStore& p) {
   const std::size_t n = p.size();
   std::vector<std::uint32_t> order(n), rank(n);
   for (std::uint32_t k = 0; k < n; ++k) order[k] = k;
@@ -68,7 +68,7 @@ void sort_by_ids(std::vector<NeighborPair>& pairs, const ParticleStore& p) {
   std::vector<std::uint32_t> begin(n + 1, 0);
   for (const NeighborPair& pair : pairs) ++begin[rank[pair.i] + 1];
   for (std::size_t k = 0; k < n; ++k) begin[k + 1] += begin[k];
-  std::vector<NeighborPair> sorted(pairs.size());
+  PairVector sorted(pairs.size());
   std::vector<std::uint32_t> cursor(begin.begin(), begin.end() - 1);
   for (const NeighborPair& pair : pairs) sorted[cursor[rank[pair.i]]++] = pair;
   for (std::size_t k = 0; k < n; ++k)
@@ -98,11 +98,11 @@ void NeighborList::build(ParticleStore& p, CellGrid& grid, const WallIndex& wall
   grid.bin(p.x);
   build_pairs(p, grid, by_ids);
   build_walls(p, grid, wall_index, walls, t_s);
-  order_slots_as_list();
   // The slots are the histories' springs; their partners go now, and the histories fill again
   // at store_history() or hand_history_back(). Memory peaks here (pairs, slots and partners).
   sample_memory_peak();
   p.history.clear_entries();
+  order_slots_as_list();
   x_at_build_.resize(n_local_);
   for (std::size_t i = 0; i < n_local_; ++i) x_at_build_[i] = p.x[i].cast<float>();
   slots_at_build_ = springs_.size();
@@ -123,8 +123,8 @@ void NeighborList::for_each_pair_in_reach(const ParticleStore& p, const CellGrid
 }
 
 void NeighborList::build_pairs(const ParticleStore& p, const CellGrid& grid, bool by_ids) {
-  std::size_t local_only = local_only_pairs_, with_ghosts = pairs_.size() - local_only_pairs_;
-  if (pairs_.empty()) {
+  auto [local_only, with_ghosts] = pairs_at_last_build_;
+  if (local_only + with_ghosts == 0) {
     // The first build counts first: growing by doubling would hold up to three times the
     // list at once, the peak of a run's memory.
     local_only = with_ghosts = 0;
@@ -142,9 +142,10 @@ void NeighborList::build_pairs(const ParticleStore& p, const CellGrid& grid, boo
     const NeighborPair pair{a_first ? a : b, a_first ? b : a, kNoSpring};
     (locals ? pairs_ : ghost_pairs_).push_back(pair);
   });
+  pairs_at_last_build_ = {pairs_.size(), ghost_pairs_.size()};
   local_only_pairs_ = by_ids ? 0 : pairs_.size();
   pairs_.insert(pairs_.end(), ghost_pairs_.begin(), ghost_pairs_.end());
-  trim(ghost_pairs_);
+  PairVector().swap(ghost_pairs_);  // not held through the steps
   if (by_ids) sort_by_ids(pairs_, p);
   trim(pairs_);
   for (NeighborPair& pair : pairs_) pair.slot = slot_of(p.history, pair.i, p.id[pair.j]);
@@ -267,6 +268,10 @@ void NeighborList::hand_history_back(ParticleStore& p) {
   for (std::size_t e = 0; e < h.slot_of_entry.size(); ++e)
     dest[static_cast<std::size_t>(h.slot_of_entry[e])] = static_cast<std::int32_t>(e);
   std::vector<std::int32_t>().swap(h.slot_of_entry);
+  // The pairs are rebuilt at the next build: they are not held through migration, the
+  // re-sort and the ghost build, where the histories are back.
+  PairVector().swap(pairs_);
+  local_only_pairs_ = 0;
   move_slots(springs_, dest, width);
   sample_memory_peak();  // the other moment of the peak: slots, pairs and the new partners
   springs_.resize(h.partners.size() * width);
@@ -285,8 +290,7 @@ double NeighborList::max_displacement2_m2(const ParticleStore& p) const {
 std::size_t NeighborList::memory_bytes() const {
   return pairs_.capacity() * sizeof(NeighborPair) + wall_begin_.capacity() * sizeof(std::uint32_t) +
          wall_candidates_.capacity() * sizeof(WallCandidate) + springs_.capacity() * sizeof(Vec3) +
-         x_at_build_.capacity() * sizeof(Eigen::Vector3f) +
-         ghost_pairs_.capacity() * sizeof(NeighborPair);
+         x_at_build_.capacity() * sizeof(Eigen::Vector3f);
 }
 
 }  // namespace grainflow

@@ -4,9 +4,11 @@
 #include <cstddef>
 #include <cstdint>
 #include <span>
+#include <utility>
 #include <vector>
 
 #include "engine/cell_grid.hpp"
+#include "engine/large_page_allocator.hpp"
 #include "engine/particle_store.hpp"
 #include "engine/wall_index.hpp"
 #include "engine/walls.hpp"
@@ -28,6 +30,9 @@ struct WallCandidate {
 };
 
 inline constexpr std::int32_t kNoSpring = -1;
+
+/// The pairs are made anew at every list build (engine/large_page_allocator).
+using PairVector = std::vector<NeighborPair, LargePageAllocator<NeighborPair>>;
 
 /// The build positions are kept in single precision (12 bytes a particle, not 24): a
 /// particle's distance from its rounded build position errs by at most this times |x|.
@@ -117,7 +122,7 @@ class NeighborList {
   bool built_ = false;
   std::int64_t builds_ = 0;
   std::size_t n_local_ = 0;
-  std::vector<NeighborPair> pairs_;
+  PairVector pairs_;
   std::size_t local_only_pairs_ = 0;       // pairs_[0, local_only_pairs_) are ListPart::kLocalOnly
   std::vector<std::uint32_t> wall_begin_;  // n_local + 1 offsets into wall_candidates_
   std::vector<WallCandidate> wall_candidates_;
@@ -125,7 +130,9 @@ class NeighborList {
   std::size_t slots_at_build_ = 0;           // springs_.size() after the build
   std::size_t begun_ = 0;                    // slots of contacts begun between the last two builds
   std::vector<Eigen::Vector3f> x_at_build_;  // locals' positions at the build, rounded
-  std::vector<NeighborPair> ghost_pairs_;    // build scratch, kept: pairs with a ghost
+  PairVector ghost_pairs_;                   // build scratch: pairs with a ghost
+  // Pairs of two locals and pairs with a ghost at the last build, for sizing the next.
+  std::pair<std::size_t, std::size_t> pairs_at_last_build_{0, 0};
 };
 
 }  // namespace grainflow

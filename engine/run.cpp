@@ -284,6 +284,7 @@ void summarise_end(const Simulation& sim, const MemoryNow& before, RunSummary& s
 RunSummary run_case(const CaseConfig& config, MPI_Comm comm,
                     const std::filesystem::path& output_dir, std::span<Observer* const> observers,
                     std::ostream& log, const std::optional<std::filesystem::path>& restart) {
+  return_large_blocks_when_freed();
   const MemoryNow before = memory_before_particles(comm);
   if (is_root(comm))
     for (const std::filesystem::path& f : remove_stale_temporaries(output_dir))

@@ -1,0 +1,65 @@
+#include "engine/memory_usage.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "engine/large_page_allocator.hpp"
+
+namespace grainflow {
+namespace {
+
+constexpr std::size_t kMiB = std::size_t{1} << 20;
+
+// Touches every page of a Vector of `bytes`, and returns how much the
+// anonymous resident memory grew while it was held and how much of that remained once freed.
+template <class Vector>
+std::pair<double, double> held_and_left_mib(std::size_t bytes) {
+  const std::size_t before = anonymous_resident_bytes();
+  std::size_t held = 0;
+  {
+    Vector v(bytes / sizeof(typename Vector::value_type), 1);
+    held = anonymous_resident_bytes();
+    EXPECT_EQ(v[v.size() / 2], 1);
+  }
+  const std::size_t after = anonymous_resident_bytes();
+  return {(static_cast<double>(held) - static_cast<double>(before)) / kMiB,
+          (static_cast<double>(after) - static_cast<double>(before)) / kMiB};
+}
+
+TEST(LargePageAllocator, HandsALargeBlockBackToTheSystemWhenFreed) {
+  ASSERT_GT(anonymous_resident_bytes(), 0u) << "no /proc/self/statm: nothing to measure";
+  const auto [held, left] =
+      held_and_left_mib<std::vector<std::uint64_t, LargePageAllocator<std::uint64_t>>>(64 * kMiB);
+  EXPECT_GT(held, 60.0) << "the block was not resident while held";
+  EXPECT_LT(left, 4.0) << "the freed block stayed resident";
+}
+
+TEST(LargePageAllocator, SmallBlocksComeFromTheHeap) {
+  LargePageAllocator<double> a;
+  double* p = a.allocate(16);
+  p[15] = 2.0;
+  EXPECT_EQ(p[15], 2.0);
+  a.deallocate(p, 16);
+}
+
+// With return_large_blocks_when_freed, an ordinary vector of a few MB freed in the middle of
+// the heap goes back too (glibc's default would keep it once its mmap threshold had risen).
+TEST(MemoryUsage, FreedBlocksOfAFewMegabytesDoNotStayResident) {
+  return_large_blocks_when_freed();
+  // Raise glibc's threshold as a run would, by freeing a block of this size first.
+  { std::vector<std::uint64_t> warm(3 * kMiB / 8, 1); }
+  std::vector<std::unique_ptr<std::vector<std::uint64_t>>> blocks;
+  for (int k = 0; k < 8; ++k)
+    blocks.push_back(std::make_unique<std::vector<std::uint64_t>>(3 * kMiB / 8, 1));
+  const std::size_t held = anonymous_resident_bytes();
+  for (int k = 0; k < 7; ++k) blocks[k].reset();  // the last stays: the heap's top is held
+  const double freed_mib =
+      (static_cast<double>(held) - static_cast<double>(anonymous_resident_bytes())) / kMiB;
+  EXPECT_GT(freed_mib, 18.0) << "7 blocks of 3 MB freed, only " << freed_mib << " MB returned";
+}
+
+}  // namespace
+}  // namespace grainflow
