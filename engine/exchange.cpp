@@ -217,6 +217,10 @@ void Exchange::build_ghosts(ParticleStore& p, const Decomposition& d, double cut
     round.high = d.neighbour(axis, 1);
     build_round(p, round, d.my_box(), cutoff_m);
   }
+  // The build's records carry whole rows and histories; the updates until the next build need
+  // a fraction of that (x, v, w), so the buffers are not held at the build's size.
+  for (std::vector<std::byte>* buffer : {&send_low_, &send_high_, &recv_low_, &recv_high_})
+    std::vector<std::byte>().swap(*buffer);
 }
 
 void Exchange::build_round(ParticleStore& p, FaceRound& round, const Box& box, double cutoff_m) {

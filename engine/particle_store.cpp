@@ -41,8 +41,9 @@ void permute(std::vector<T>& field, std::span<const std::size_t> order) {
 
 void ParticleStore::resize(std::size_t n) {
   // Ghosts appended after a re-sort (which leaves every array exactly full) would otherwise
-  // double every array's capacity: grow by an eighth instead.
-  if (n > id.capacity()) reserve(n + n / 8 + 16);
+  // double every array's capacity. A thirty-second spare covers a list build's few migrants
+  // and the ghosts' drift between builds; an eighth held 20 B a particle for nothing.
+  if (n > id.capacity()) reserve(n + n / 32 + 16);
   for_each_stored(*this, kAllFields, [&](const auto& field, auto& array) {
     array.resize(n, zero_value<typename std::decay_t<decltype(field)>::value_type>());
   });

@@ -407,8 +407,10 @@ void Simulation::resort() {
     std::vector<std::uint32_t> cell(n);
     for (std::size_t i = 0; i < n; ++i)
       cell[i] = static_cast<std::uint32_t>(grid_->cell_index(store_.x[i]));
-    std::stable_sort(order.begin(), order.end(),
-                     [&](std::size_t a, std::size_t b) { return cell[a] < cell[b]; });
+    // Ties by index: the order of a stable sort, without its buffer of n indices.
+    std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+      return cell[a] < cell[b] || (cell[a] == cell[b] && a < b);
+    });
   }
   store_.permute_locals(order);
 }
