@@ -132,8 +132,10 @@ void NeighborList::build_pairs(const ParticleStore& p, const CellGrid& grid, boo
       ++(locals ? local_only : with_ghosts);
     });
   } else {
-    local_only += local_only / 8;
-    with_ghosts += with_ghosts / 8;
+    // A list changes by a few percent between builds; a sixteenth to spare (the pairs are made
+    // anew at every build, so the spare is all they hold beyond their need).
+    local_only += local_only / 16 + 64;
+    with_ghosts += with_ghosts / 16 + 64;
   }
   clear_with_room(pairs_, local_only + with_ghosts);
   clear_with_room(ghost_pairs_, with_ghosts);  // they go after the pairs of two locals
