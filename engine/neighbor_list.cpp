@@ -275,7 +275,7 @@ void NeighborList::hand_history_back(ParticleStore& p) {
   PairVector().swap(pairs_);
   local_only_pairs_ = 0;
   move_slots(springs_, dest, width);
-  sample_memory_peak();  // the other moment of the peak: slots, pairs and the new partners
+  sample_memory_peak();  // the other moment of the peak: the slots and the new partners
   springs_.resize(h.partners.size() * width);
   p.history.assign(h.counts, std::move(h.partners), std::move(springs_));
   springs_ = {};
