@@ -10,8 +10,8 @@ namespace grainflow {
 
 /// For arrays of several MB that are freed and made again every few steps (the neighbour
 /// pairs at each list build): the memory goes back to the system when freed, and the next
-/// block faults in as a few 2 MB pages rather than thousands of 4 kB ones (about 5 us each
-/// on a virtual machine). Small blocks go to the ordinary heap.
+/// block faults in as a few 2 MB pages rather than thousands of 4 kB ones (each a trap into
+/// the kernel). Small blocks go to the ordinary heap.
 template <class T>
 struct LargePageAllocator {
   using value_type = T;
