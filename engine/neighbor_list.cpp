@@ -138,16 +138,17 @@ void NeighborList::build_pairs(const ParticleStore& p, const CellGrid& grid, boo
     with_ghosts += with_ghosts / 16 + 64;
   }
   clear_with_room(pairs_, local_only + with_ghosts);
-  clear_with_room(ghost_pairs_, with_ghosts);  // they go after the pairs of two locals
+  PairVector ghost_pairs;  // they go after the pairs of two locals
+  ghost_pairs.reserve(with_ghosts);
   for_each_pair_in_reach(p, grid, [&](std::uint32_t a, std::uint32_t b, bool locals) {
     const bool a_first = p.id[a] < p.id[b];
     const NeighborPair pair{a_first ? a : b, a_first ? b : a, kNoSpring};
-    (locals ? pairs_ : ghost_pairs_).push_back(pair);
+    (locals ? pairs_ : ghost_pairs).push_back(pair);
   });
-  pairs_at_last_build_ = {pairs_.size(), ghost_pairs_.size()};
+  pairs_at_last_build_ = {pairs_.size(), ghost_pairs.size()};
   local_only_pairs_ = by_ids ? 0 : pairs_.size();
-  pairs_.insert(pairs_.end(), ghost_pairs_.begin(), ghost_pairs_.end());
-  PairVector().swap(ghost_pairs_);  // not held through the steps
+  pairs_.insert(pairs_.end(), ghost_pairs.begin(), ghost_pairs.end());
+  PairVector().swap(ghost_pairs);  // freed before the slots' lookups and the rest of the build
   if (by_ids) sort_by_ids(pairs_, p);
   trim(pairs_);
   for (NeighborPair& pair : pairs_) pair.slot = slot_of(p.history, pair.i, p.id[pair.j]);

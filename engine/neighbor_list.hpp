@@ -130,7 +130,6 @@ class NeighborList {
   std::size_t slots_at_build_ = 0;           // springs_.size() after the build
   std::size_t begun_ = 0;                    // slots of contacts begun between the last two builds
   std::vector<Eigen::Vector3f> x_at_build_;  // locals' positions at the build, rounded
-  PairVector ghost_pairs_;                   // build scratch: pairs with a ghost
   // Pairs of two locals and pairs with a ghost at the last build, for sizing the next.
   std::pair<std::size_t, std::size_t> pairs_at_last_build_{0, 0};
 };
