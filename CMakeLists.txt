@@ -22,6 +22,11 @@ find_package(MPI REQUIRED COMPONENTS C CXX)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
+# Nothing reads errno after a math call: without it std::sqrt is one instruction, packed in the
+# contact law's lanes (engine/lanes), instead of a call on a negative argument.
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  add_compile_options(-fno-math-errno)
+endif()
 include(cmake/GrainflowArch.cmake)
 if(GRAINFLOW_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")

@@ -9,6 +9,7 @@
 #include <utility>
 
 #include "engine/errors.hpp"
+#include "engine/lanes.hpp"
 #include "engine/rolling_resistance.hpp"
 
 namespace grainflow {
@@ -121,68 +122,151 @@ void ContactForces::add_gravity(ParticleStore& p) const {
   }
 }
 
+// What the pair kernel reads and writes, as raw pointers: the compiler then keeps them in
+// registers across the force updates.
+struct ContactForces::PairArrays {
+  explicit PairArrays(ParticleStore& p)
+      : x(p.x.data()),
+        v(p.v.data()),
+        w(p.w.data()),
+        radius(p.radius.data()),
+        mass(p.mass.data()),
+        id(p.id.data()),
+        force(p.force_sums().data()),
+        torque(p.torque_sums().data()),
+        contacts(p.contacts.data()),
+        n_local(p.n_local()) {}
+  const Vec3* x;
+  const Vec3* v;
+  const Vec3* w;
+  const double* radius;
+  const double* mass;
+  const std::uint64_t* id;
+  Vec3* force;
+  Vec3* torque;
+  std::int32_t* contacts;
+  std::size_t n_local;
+};
+
+namespace {
+// The list is filtered a chunk at a time, so that the touching pairs' data is still in cache
+// when the law reads it.
+constexpr std::size_t kChunkPairs = 512;
+static_assert(kNoSpring == -1, "find_touching sets kNoSpring by or-ing all bits");
+
+// Writes the positions (in `pairs`) of the pairs whose spheres overlap, in list order, and
+// returns how many; the others forget their spring (a contact that ended). Branch-free: about a
+// third of the list touches, in no pattern a branch predictor could learn.
+std::size_t find_touching(const Vec3* x, const double* radius, std::span<NeighborPair> pairs,
+                          std::array<std::uint16_t, kChunkPairs>& touching) {
+  std::size_t n = 0;
+  for (std::size_t k = 0; k < pairs.size(); ++k) {
+    NeighborPair& pair = pairs[k];
+    const double r_sum = radius[pair.i] + radius[pair.j];
+    const bool touches = (x[pair.i] - x[pair.j]).squaredNorm() < r_sum * r_sum;
+    touching[n] = static_cast<std::uint16_t>(k);
+    n += touches ? 1 : 0;
+    // slot | -1 is kNoSpring: a store on every pair, not a branch (as GCC makes of ?:).
+    pair.slot |= static_cast<std::int32_t>(touches) - 1;
+  }
+  return n;
+}
+}  // namespace
+
 template <bool kRolling>
 std::int64_t ContactForces::add_pair_forces(ParticleStore& p, NeighborList& list,
                                             std::span<NeighborPair> pairs, double dt_s) const {
-  const std::size_t n_local = p.n_local();
-  // Raw pointers: the compiler then keeps them in registers across the force updates.
-  const Vec3* const x = p.x.data();
-  const Vec3* const v = p.v.data();
-  const Vec3* const w = p.w.data();
-  const double* const radius = p.radius.data();
-  const double* const mass = p.mass.data();
-  Vec3* const force = p.force_sums().data();
-  Vec3* const torque = p.torque_sums().data();
-  std::int32_t* const contacts = p.contacts.data();
+  static_assert(kChunkPairs <= 1 << 16, "touching positions are 16-bit");
+  const PairArrays a(p);
+  std::array<std::uint16_t, kChunkPairs> touching;
   std::int64_t owned_pairs = 0;
-  for (NeighborPair& pair : pairs) {
-    const std::size_t i = pair.i, j = pair.j;
-    const Vec3 d = x[i] - x[j];
-    const double r_i = radius[i], r_j = radius[j];
-    const double r_sum = r_i + r_j;
-    const double dist2 = d.squaredNorm();
-    // Most pairs of the list do not touch; a contact that ended forgets its spring. The
-    // second test: d^2 < r_sum^2 can still round to dist >= r_sum (no overlap, no contact).
-    const double dist = dist2 < r_sum * r_sum ? std::sqrt(dist2) : r_sum;
-    if (dist >= r_sum) {
+  for (std::size_t begin = 0; begin < pairs.size(); begin += kChunkPairs) {
+    const std::span<NeighborPair> chunk =
+        pairs.subspan(begin, std::min(kChunkPairs, pairs.size() - begin));
+    const std::size_t n = find_touching(a.x, a.radius, chunk, touching);
+    for (std::size_t t = 0; t < n; t += kLanes) {
+      // A last, partial pack repeats its first pair in the lanes left over; they are not kept.
+      const int used = static_cast<int>(std::min<std::size_t>(kLanes, n - t));
+      std::array<NeighborPair*, kLanes> pack;
+      for (int l = 0; l < kLanes; ++l) pack[l] = &chunk[touching[t + (l < used ? l : 0)]];
+      owned_pairs += add_pack_forces<kRolling>(a, list, pack, used, dt_s);
+    }
+  }
+  return owned_pairs;
+}
+
+template <bool kRolling>
+std::int64_t ContactForces::add_pack_forces(const PairArrays& a, NeighborList& list,
+                                            const std::array<NeighborPair*, kLanes>& pack, int used,
+                                            double dt_s) const {
+  Lanes3 x_i, x_j, v_i, v_j, w_i, w_j;
+  Lanes r_i, r_j, m_i, m_j;
+  for (int l = 0; l < kLanes; ++l) {
+    const std::size_t i = pack[l]->i, j = pack[l]->j;
+    x_i.set_lane(l, a.x[i]), x_j.set_lane(l, a.x[j]);
+    v_i.set_lane(l, a.v[i]), v_j.set_lane(l, a.v[j]);
+    w_i.set_lane(l, a.w[i]), w_j.set_lane(l, a.w[j]);
+    r_i[l] = a.radius[i], r_j[l] = a.radius[j];
+    m_i[l] = a.mass[i], m_j[l] = a.mass[j];
+  }
+  const Lanes3 d = x_i - x_j;
+  const Lanes r_sum = r_i + r_j;
+  const Lanes dist = root(d.squaredNorm());
+  // d^2 < r_sum^2 can still round to dist >= r_sum: no overlap, no contact.
+  std::array<bool, kLanes> kept{};
+  Lanes3 spring{};  // lanes not kept stay zero
+  for (int l = 0; l < used; ++l) {
+    NeighborPair& pair = *pack[l];
+    kept[l] = dist[l] < r_sum[l];
+    if (!kept[l]) {
       pair.slot = kNoSpring;
       continue;
     }
-    if (dist == 0)
-      throw RunError("particles " + std::to_string(p.id[i]) + " and " + std::to_string(p.id[j]) +
-                     " have coincident centres");
-    ContactKinematics c;
-    c.normal = d * (1.0 / dist);
-    c.overlap_m = r_sum - dist;
-    const double arm_i = r_i - 0.5 * c.overlap_m;
-    const double arm_j = r_j - 0.5 * c.overlap_m;
-    c.relative_velocity = v[i] - v[j] + c.normal.cross(arm_i * w[i] + arm_j * w[j]);
-    c.effective_radius_m = r_i * r_j / r_sum;
-    c.effective_mass_kg = mass[i] * mass[j] / (mass[i] + mass[j]);
-
+    if (dist[l] == 0)
+      throw RunError("particles " + std::to_string(a.id[pair.i]) + " and " +
+                     std::to_string(a.id[pair.j]) + " have coincident centres");
     // Every rank that sees the pair keeps its own copy of the spring, advanced identically.
     if (pair.slot == kNoSpring) pair.slot = list.new_spring();
-    const ContactForce f = particle_law_.evaluate(c, list.spring(pair.slot), dt_s);
-    const Vec3 f_ij = f.total(c.normal);
-    const Vec3 n_x_ft = c.normal.cross(f.tangential);
+    spring.set_lane(l, list.spring(pair.slot));
+  }
+  KinematicsOf<Lanes, Lanes3> c;
+  c.normal = d * (1.0 / dist);
+  c.overlap_m = r_sum - dist;
+  const Lanes arm_i = r_i - 0.5 * c.overlap_m;
+  const Lanes arm_j = r_j - 0.5 * c.overlap_m;
+  c.relative_velocity = v_i - v_j + c.normal.cross(arm_i * w_i + arm_j * w_j);
+  c.effective_radius_m = r_i * r_j / r_sum;
+  c.effective_mass_kg = m_i * m_j / (m_i + m_j);
+  const ForceOf<Lanes, Lanes3> f = particle_law_.evaluate(c, spring, dt_s);
+  const Lanes3 f_ij = f.total(c.normal);
+  const Lanes3 n_x_ft = c.normal.cross(f.tangential);
+
+  std::int64_t owned_pairs = 0;
+  for (int l = 0; l < used; ++l) {
+    if (!kept[l]) continue;
+    const NeighborPair& pair = *pack[l];
+    const std::size_t i = pair.i, j = pair.j;
+    list.spring(pair.slot) = spring.lane(l);
     [[maybe_unused]] Vec3 rolling_i;  // the rolling torque on i; j receives its negative
     if constexpr (kRolling)
       rolling_i = epsd2_rolling_torque(
-          c.normal, w[i] - w[j], f.tangential_stiffness_n_m, f.normal_n, c.effective_radius_m,
-          particle_law_.material().rolling_friction, list.rolling_spring(pair.slot), dt_s);
+          c.normal.lane(l), a.w[i] - a.w[j], f.tangential_stiffness_n_m[l], f.normal_n[l],
+          c.effective_radius_m[l], particle_law_.material().rolling_friction,
+          list.rolling_spring(pair.slot), dt_s);
+    const Vec3 f_l = f_ij.lane(l), t_l = n_x_ft.lane(l);
     // A pair across a subdomain boundary is counted where its owner (the smaller id) is local.
-    if (i < n_local) {
-      force[i] += f_ij;
-      torque[i] -= arm_i * n_x_ft;
-      if constexpr (kRolling) torque[i] += rolling_i;
-      ++contacts[i];
+    if (i < a.n_local) {
+      a.force[i] += f_l;
+      a.torque[i] -= arm_i[l] * t_l;
+      if constexpr (kRolling) a.torque[i] += rolling_i;
+      ++a.contacts[i];
       ++owned_pairs;
     }
-    if (j < n_local) {
-      force[j] -= f_ij;
-      torque[j] -= arm_j * n_x_ft;
-      if constexpr (kRolling) torque[j] -= rolling_i;
-      ++contacts[j];
+    if (j < a.n_local) {
+      a.force[j] -= f_l;
+      a.torque[j] -= arm_j[l] * t_l;
+      if constexpr (kRolling) a.torque[j] -= rolling_i;
+      ++a.contacts[j];
     }
   }
   return owned_pairs;

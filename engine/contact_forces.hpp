@@ -1,10 +1,12 @@
 #pragma once
 // Sums gravity, particle–particle and particle–wall contact forces and torques into the store.
+#include <array>
 #include <cstdint>
 #include <span>
 #include <vector>
 
 #include "engine/contact_model.hpp"
+#include "engine/lanes.hpp"
 #include "engine/neighbor_list.hpp"
 #include "engine/particle_store.hpp"
 #include "engine/wall_index.hpp"
@@ -43,6 +45,12 @@ class ContactForces {
   // kRolling: a compile-time choice, so that the loop without rolling resistance stays as it was.
   template <bool kRolling>
   std::int64_t add_pair_forces(ParticleStore& p, NeighborList& list, std::span<NeighborPair> pairs,
+                               double dt_s) const;
+  struct PairArrays;
+  // The pairs of `pack` (kLanes of them, of which the first `used` count) through the law at once.
+  template <bool kRolling>
+  std::int64_t add_pack_forces(const PairArrays& a, NeighborList& list,
+                               const std::array<NeighborPair*, kLanes>& pack, int used,
                                double dt_s) const;
   template <bool kRolling>
   std::int64_t add_wall_forces(ParticleStore& p, NeighborList& list, double t_s, double dt_s) const;

@@ -1,29 +1,35 @@
 #pragma once
-// Hertz–Mindlin spring–dashpot–slider law for one contact (particle–particle or particle–wall).
-#include <algorithm>
+// Hertz–Mindlin spring–dashpot–slider law for one contact (particle–particle or particle–wall),
+// or for kLanes contacts at once (engine/lanes).
 #include <cmath>
 
+#include "engine/lanes.hpp"
 #include "engine/material.hpp"
 #include "engine/vec3.hpp"
 
 namespace grainflow {
 
-/// Geometry and kinematics of one contact as seen from particle i.
-struct ContactKinematics {
-  Vec3 normal;             ///< unit vector from the partner towards particle i
-  double overlap_m;        ///< > 0
-  Vec3 relative_velocity;  ///< of i's contact point relative to the partner's, m/s
-  double effective_radius_m;
-  double effective_mass_kg;
+/// Geometry and kinematics of a contact as seen from particle i: Real is double and V Vec3 for
+/// one contact, or Lanes and Lanes3 for a pack of them.
+template <class Real, class V>
+struct KinematicsOf {
+  V normal;             ///< unit vector from the partner towards particle i
+  Real overlap_m;       ///< > 0
+  V relative_velocity;  ///< of i's contact point relative to the partner's, m/s
+  Real effective_radius_m;
+  Real effective_mass_kg;
 };
+using ContactKinematics = KinematicsOf<double, Vec3>;
 
 /// Force on particle i, split so that the caller can form torques from the tangential part.
-struct ContactForce {
-  double normal_n;  ///< along `normal`; may be negative (attractive) at the end of a contact
-  Vec3 tangential;  ///< N, in the tangent plane
-  double tangential_stiffness_n_m;  ///< k_t this step, which the rolling spring scales
-  Vec3 total(const Vec3& normal) const { return normal_n * normal + tangential; }
+template <class Real, class V>
+struct ForceOf {
+  Real normal_n;  ///< along `normal`; may be negative (attractive) at the end of a contact
+  V tangential;   ///< N, in the tangent plane
+  Real tangential_stiffness_n_m;  ///< k_t this step, which the rolling spring scales
+  V total(const V& normal) const { return normal_n * normal + tangential; }
 };
+using ContactForce = ForceOf<double, Vec3>;
 
 /// The contact law with the pair's material constants folded in once.
 ///
@@ -43,13 +49,14 @@ class HertzMindlin {
  public:
   explicit HertzMindlin(const PairMaterial& m);
 
-  /// Evaluates the contact and advances its tangential spring by one step dt: `spring` is a
-  /// displacement (m) or, for the *Force models, the elastic tangential force (N); a new contact
-  /// starts from zero.
+  /// Evaluates the contact (or a pack of kLanes contacts, lane by lane) and advances its
+  /// tangential spring by one step dt: `spring` is a displacement (m) or, for the *Force models,
+  /// the elastic tangential force (N); a new contact starts from zero.
   /// Always inlined: it runs once per contact per step, and a call would spill the pair loop's
   /// registers (measured: about a tenth of the loop's instructions).
-  [[gnu::always_inline]] ContactForce evaluate(const ContactKinematics& c, Vec3& spring,
-                                               double dt_s) const;
+  template <class Real, class V>
+  [[gnu::always_inline]] ForceOf<Real, V> evaluate(const KinematicsOf<Real, V>& c, V& spring,
+                                                   double dt_s) const;
 
   const PairMaterial& material() const { return m_; }
 
@@ -67,56 +74,55 @@ class HertzMindlin {
 /// separates). That is exact under velocity Verlet on a plane (positions advance with the very
 /// half-step velocity the law sees) and first order in dt otherwise, and it needs no second
 /// history value (docs/theory.md, "Tangential models"). 1 while the contact loads.
-inline double unloading_radius_ratio(double overlap_m, double v_n_m_s, double dt_s) {
-  if (!(v_n_m_s > 0)) return 1.0;
-  return std::sqrt(overlap_m / (overlap_m + v_n_m_s * dt_s));
+template <class Real>
+inline Real unloading_radius_ratio(Real overlap_m, Real v_n_m_s, double dt_s) {
+  return where(v_n_m_s > Real{}, root(overlap_m / (overlap_m + v_n_m_s * dt_s)), Real{} + 1.0);
 }
 
-// Inline: it runs once per contact per step, inside the pair loop.
-inline ContactForce HertzMindlin::evaluate(const ContactKinematics& c, Vec3& spring,
-                                           double dt_s) const {
-  const Vec3& n = c.normal;
-  const double sqrt_rd = std::sqrt(c.effective_radius_m * c.overlap_m);
-  const double k_n = 4.0 / 3.0 * m_.effective_youngs_pa * sqrt_rd;
-  const double k_t = 8.0 * m_.effective_shear_pa * sqrt_rd;
-  const double damping_root = damping_prefactor_ * std::sqrt(c.effective_mass_kg * sqrt_rd);
-  const double g_n = damping_root * sqrt_two_e_;
-  const double g_t = damping_root * sqrt_eight_g_;
+// Inline: it runs once per contact per step, inside the pair loop. Branch-free but for the
+// material's own choices, so that each lane of a pack computes exactly what one contact would.
+template <class Real, class V>
+inline ForceOf<Real, V> HertzMindlin::evaluate(const KinematicsOf<Real, V>& c, V& spring,
+                                               double dt_s) const {
+  const Real one = Real{} + 1.0;
+  const V& n = c.normal;
+  const Real sqrt_rd = root(c.effective_radius_m * c.overlap_m);
+  const Real k_n = 4.0 / 3.0 * m_.effective_youngs_pa * sqrt_rd;
+  const Real k_t = 8.0 * m_.effective_shear_pa * sqrt_rd;
+  const Real damping_root = damping_prefactor_ * root(c.effective_mass_kg * sqrt_rd);
+  const Real g_n = damping_root * sqrt_two_e_;
+  const Real g_t = damping_root * sqrt_eight_g_;
 
-  const double v_n = c.relative_velocity.dot(n);
-  const Vec3 v_t = c.relative_velocity - v_n * n;
-  ContactForce f;
+  const Real v_n = c.relative_velocity.dot(n);
+  const V v_t = c.relative_velocity - v_n * n;
+  ForceOf<Real, V> f;
   f.normal_n = k_n * c.overlap_m - g_n * v_n;
   f.tangential_stiffness_n_m = k_t;
 
   // Mindlin–Deresiewicz: a shrinking contact area carries proportionally less tangential load.
   if (rescales_) spring *= unloading_radius_ratio(c.overlap_m, v_n, dt_s);
   // Keep the spring in the current tangent plane at its old length (the contact frame rotates).
-  const double old_length2 = spring.squaredNorm();
+  const Real old_length2 = spring.squaredNorm();
   spring -= spring.dot(n) * n;
-  const double new_length2 = spring.squaredNorm();
-  if (new_length2 > 0) spring *= std::sqrt(old_length2 / new_length2);
+  const Real new_length2 = spring.squaredNorm();
+  spring *= where(new_length2 > Real{}, root(old_length2 / new_length2), one);
   if (spring_is_force_) {
     spring -= (k_t * dt_s) * v_t;
     f.tangential = spring - g_t * v_t;
   } else {
-    spring += v_t * dt_s;
+    spring += dt_s * v_t;
     f.tangential = -k_t * spring - g_t * v_t;
   }
   // No friction while the dashpot pulls the spheres together: there is no real contact force.
-  const double limit = m_.friction * std::max(f.normal_n, 0.0);
-  const double trial2 = f.tangential.squaredNorm();
-  if (trial2 > limit * limit) {
-    f.tangential *= limit / std::sqrt(trial2);
-    // The spring alone carries the sliding force. Resetting it to -(F_t + g_t v_t)/k_t instead
-    // (which makes the next trial force exactly Coulomb's) stores a spring against the slip when
-    // the dashpot dominates early in an impact; k_t grows faster than g_t with the overlap, and
-    // friction then pushes along the slip (seen in tests/engine/wall_contact_test).
-    if (spring_is_force_)
-      spring = f.tangential;
-    else
-      spring = -f.tangential / k_t;
-  }
+  const Real limit = m_.friction * positive_part(f.normal_n);
+  const Real trial2 = f.tangential.squaredNorm();
+  const auto slides = trial2 > limit * limit;
+  f.tangential *= where(slides, limit / root(trial2), one);
+  // The spring alone carries the sliding force. Resetting it to -(F_t + g_t v_t)/k_t instead
+  // (which makes the next trial force exactly Coulomb's) stores a spring against the slip when
+  // the dashpot dominates early in an impact; k_t grows faster than g_t with the overlap, and
+  // friction then pushes along the slip (seen in tests/engine/wall_contact_test).
+  spring = where(slides, spring_is_force_ ? V(f.tangential) : V(-f.tangential / k_t), spring);
   return f;
 }
 
