@@ -124,7 +124,7 @@ void ContactForces::add_gravity(ParticleStore& p) const {
 
 // What the pair kernel reads and writes, as raw pointers: the compiler then keeps them in
 // registers across the force updates.
-struct ContactForces::PairArrays {
+struct PairArrays {
   explicit PairArrays(ParticleStore& p)
       : x(p.x.data()),
         v(p.v.data()),
@@ -195,58 +195,68 @@ std::int64_t ContactForces::add_pair_forces(ParticleStore& p, NeighborList& list
   return owned_pairs;
 }
 
+namespace {
+// A pack's inputs, gathered lane by lane.
+struct PackInput {
+  Lanes3 d, v_i, v_j, w_i, w_j;  // d = x_i - x_j
+  Lanes r_i, r_j, m_i, m_j;
+  Lanes3 spring;  // zero for a contact that begins now
+};
+
+PackInput gather(const PairArrays& a, NeighborList& list,
+                 const std::array<NeighborPair*, kLanes>& pack) {
+  PackInput in;
+  const Vec3 zero = Vec3::Zero();
+  for (int l = 0; l < kLanes; ++l) {
+    const std::size_t i = pack[l]->i, j = pack[l]->j;
+    in.d.set_lane(l, a.x[i] - a.x[j]);
+    in.v_i.set_lane(l, a.v[i]), in.v_j.set_lane(l, a.v[j]);
+    in.w_i.set_lane(l, a.w[i]), in.w_j.set_lane(l, a.w[j]);
+    in.r_i[l] = a.radius[i], in.r_j[l] = a.radius[j];
+    in.m_i[l] = a.mass[i], in.m_j[l] = a.mass[j];
+    const std::int32_t slot = pack[l]->slot;
+    in.spring.set_lane(l, slot == kNoSpring ? zero : list.spring(slot));
+  }
+  return in;
+}
+}  // namespace
+
 template <bool kRolling>
 std::int64_t ContactForces::add_pack_forces(const PairArrays& a, NeighborList& list,
                                             const std::array<NeighborPair*, kLanes>& pack, int used,
                                             double dt_s) const {
-  Lanes3 x_i, x_j, v_i, v_j, w_i, w_j;
-  Lanes r_i, r_j, m_i, m_j;
-  for (int l = 0; l < kLanes; ++l) {
-    const std::size_t i = pack[l]->i, j = pack[l]->j;
-    x_i.set_lane(l, a.x[i]), x_j.set_lane(l, a.x[j]);
-    v_i.set_lane(l, a.v[i]), v_j.set_lane(l, a.v[j]);
-    w_i.set_lane(l, a.w[i]), w_j.set_lane(l, a.w[j]);
-    r_i[l] = a.radius[i], r_j[l] = a.radius[j];
-    m_i[l] = a.mass[i], m_j[l] = a.mass[j];
-  }
-  const Lanes3 d = x_i - x_j;
-  const Lanes r_sum = r_i + r_j;
-  const Lanes dist = root(d.squaredNorm());
-  // d^2 < r_sum^2 can still round to dist >= r_sum: no overlap, no contact.
-  std::array<bool, kLanes> kept{};
-  Lanes3 spring{};  // lanes not kept stay zero
-  for (int l = 0; l < used; ++l) {
-    NeighborPair& pair = *pack[l];
-    kept[l] = dist[l] < r_sum[l];
-    if (!kept[l]) {
-      pair.slot = kNoSpring;
-      continue;
-    }
-    if (dist[l] == 0)
-      throw RunError("particles " + std::to_string(a.id[pair.i]) + " and " +
-                     std::to_string(a.id[pair.j]) + " have coincident centres");
-    // Every rank that sees the pair keeps its own copy of the spring, advanced identically.
-    if (pair.slot == kNoSpring) pair.slot = list.new_spring();
-    spring.set_lane(l, list.spring(pair.slot));
-  }
+  PackInput in = gather(a, list, pack);
+  const Lanes r_sum = in.r_i + in.r_j;
+  const Lanes dist = root(in.d.squaredNorm());
   KinematicsOf<Lanes, Lanes3> c;
-  c.normal = d * (1.0 / dist);
+  c.normal = in.d * (1.0 / dist);
   c.overlap_m = r_sum - dist;
-  const Lanes arm_i = r_i - 0.5 * c.overlap_m;
-  const Lanes arm_j = r_j - 0.5 * c.overlap_m;
-  c.relative_velocity = v_i - v_j + c.normal.cross(arm_i * w_i + arm_j * w_j);
-  c.effective_radius_m = r_i * r_j / r_sum;
-  c.effective_mass_kg = m_i * m_j / (m_i + m_j);
-  const ForceOf<Lanes, Lanes3> f = particle_law_.evaluate(c, spring, dt_s);
+  const Lanes arm_i = in.r_i - 0.5 * c.overlap_m;
+  const Lanes arm_j = in.r_j - 0.5 * c.overlap_m;
+  c.relative_velocity = in.v_i - in.v_j + c.normal.cross(arm_i * in.w_i + arm_j * in.w_j);
+  c.effective_radius_m = in.r_i * in.r_j / r_sum;
+  c.effective_mass_kg = in.m_i * in.m_j / (in.m_i + in.m_j);
+  const ForceOf<Lanes, Lanes3> f = particle_law_.evaluate(c, in.spring, dt_s);
   const Lanes3 f_ij = f.total(c.normal);
   const Lanes3 n_x_ft = c.normal.cross(f.tangential);
+  // d^2 < r_sum^2 (find_touching) can still round to dist >= r_sum: no overlap, no contact.
+  // Decided only now, so that nothing waits for the square root before the law.
+  const LaneMask touches = dist < r_sum;
 
   std::int64_t owned_pairs = 0;
   for (int l = 0; l < used; ++l) {
-    if (!kept[l]) continue;
-    const NeighborPair& pair = *pack[l];
+    NeighborPair& pair = *pack[l];
+    if (!touches[l]) {
+      pair.slot = kNoSpring;
+      continue;
+    }
     const std::size_t i = pair.i, j = pair.j;
-    list.spring(pair.slot) = spring.lane(l);
+    if (dist[l] == 0)
+      throw RunError("particles " + std::to_string(a.id[i]) + " and " + std::to_string(a.id[j]) +
+                     " have coincident centres");
+    // Every rank that sees the pair keeps its own copy of the spring, advanced identically.
+    if (pair.slot == kNoSpring) pair.slot = list.new_spring();
+    list.spring(pair.slot) = in.spring.lane(l);
     [[maybe_unused]] Vec3 rolling_i;  // the rolling torque on i; j receives its negative
     if constexpr (kRolling)
       rolling_i = epsd2_rolling_torque(

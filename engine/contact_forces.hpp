@@ -14,6 +14,9 @@
 
 namespace grainflow {
 
+/// What the pair kernel reads and writes (engine/contact_forces.cpp).
+struct PairArrays;
+
 /// Contacts found in one force evaluation (each pair counted once).
 struct ContactCounts {
   std::int64_t particle_pairs = 0;
@@ -46,7 +49,6 @@ class ContactForces {
   template <bool kRolling>
   std::int64_t add_pair_forces(ParticleStore& p, NeighborList& list, std::span<NeighborPair> pairs,
                                double dt_s) const;
-  struct PairArrays;
   // The pairs of `pack` (kLanes of them, of which the first `used` count) through the law at once.
   template <bool kRolling>
   std::int64_t add_pack_forces(const PairArrays& a, NeighborList& list,
