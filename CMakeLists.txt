@@ -27,6 +27,11 @@ add_compile_options(-Wall -Wextra -Wpedantic)
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   add_compile_options(-fno-math-errno)
 endif()
+# Built without AVX (GRAINFLOW_ARCH=none), GCC notes that the lanes' 32-byte vectors are passed
+# unlike in an AVX build; they are never passed between code built both ways.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  add_compile_options(-Wno-psabi)
+endif()
 include(cmake/GrainflowArch.cmake)
 if(GRAINFLOW_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
