@@ -152,6 +152,7 @@ namespace {
 // The list is filtered a chunk at a time, so that the touching pairs' data is still in cache
 // when the law reads it.
 constexpr std::size_t kChunkPairs = 512;
+static_assert(kChunkPairs <= 1 << 16, "touching positions are 16-bit");
 static_assert(kNoSpring == -1, "find_touching sets kNoSpring by or-ing all bits");
 
 // Writes the positions (in `pairs`) of the pairs whose spheres overlap, in list order, and
@@ -176,7 +177,6 @@ std::size_t find_touching(const Vec3* x, const double* radius, std::span<Neighbo
 template <bool kRolling>
 std::int64_t ContactForces::add_pair_forces(ParticleStore& p, NeighborList& list,
                                             std::span<NeighborPair> pairs, double dt_s) const {
-  static_assert(kChunkPairs <= 1 << 16, "touching positions are 16-bit");
   const PairArrays a(p);
   std::array<std::uint16_t, kChunkPairs> touching;
   std::int64_t owned_pairs = 0;

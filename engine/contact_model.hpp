@@ -31,6 +31,18 @@ struct ForceOf {
 };
 using ContactForce = ForceOf<double, Vec3>;
 
+/// Turns a contact's stored spring (a tangential displacement or force, or a rolling torque)
+/// into the current tangent plane at its old length: the contact frame rotates with the
+/// spheres. For one contact (Vec3) or a pack (Lanes3).
+template <class V>
+inline void keep_in_tangent_plane(V& spring, const V& normal) {
+  using Real = decltype(spring.squaredNorm());  // double or Lanes
+  const Real old_length2 = spring.squaredNorm();
+  spring -= spring.dot(normal) * normal;
+  const Real new_length2 = spring.squaredNorm();
+  spring *= where(new_length2 > Real{}, root(old_length2 / new_length2), Real{} + 1.0);
+}
+
 /// The contact law with the pair's material constants folded in once.
 ///
 /// Normal: F_n = k_n d - g_n v_n with k_n = 4/3 E* sqrt(R* d) (Hertz) and
@@ -101,11 +113,7 @@ inline ForceOf<Real, V> HertzMindlin::evaluate(const KinematicsOf<Real, V>& c, V
 
   // Mindlin–Deresiewicz: a shrinking contact area carries proportionally less tangential load.
   if (rescales_) spring *= unloading_radius_ratio(c.overlap_m, v_n, dt_s);
-  // Keep the spring in the current tangent plane at its old length (the contact frame rotates).
-  const Real old_length2 = spring.squaredNorm();
-  spring -= spring.dot(n) * n;
-  const Real new_length2 = spring.squaredNorm();
-  spring *= where(new_length2 > Real{}, root(old_length2 / new_length2), one);
+  keep_in_tangent_plane(spring, n);
   if (spring_is_force_) {
     spring -= (k_t * dt_s) * v_t;
     f.tangential = spring - g_t * v_t;

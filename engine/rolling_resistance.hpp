@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "engine/contact_model.hpp"
 #include "engine/vec3.hpp"
 
 namespace grainflow {
@@ -23,10 +24,7 @@ namespace grainflow {
                                                         double effective_radius_m,
                                                         double rolling_friction, Vec3& spring_nm,
                                                         double dt_s) {
-  const double old_length2 = spring_nm.squaredNorm();
-  spring_nm -= spring_nm.dot(normal) * normal;
-  const double new_length2 = spring_nm.squaredNorm();
-  if (new_length2 > 0) spring_nm *= std::sqrt(old_length2 / new_length2);
+  keep_in_tangent_plane(spring_nm, normal);
   const Vec3 w_t = relative_w - relative_w.dot(normal) * normal;
   const double k_r = tangential_stiffness_n_m * effective_radius_m * effective_radius_m;
   spring_nm += (k_r * dt_s) * w_t;
