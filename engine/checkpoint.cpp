@@ -69,14 +69,16 @@ std::uint64_t offset_of(std::uint64_t v, MPI_Comm comm) {
 // Calls f(name, array) for every per-particle array a checkpoint holds, in file order: the
 // field table's kCheckpoint fields (engine/particle_fields). A store that does not keep Gear's
 // derivatives (velocity Verlet) writes zeros for them, and reads none (the checksum then
-// covers them as the zeros they must be).
+// covers them as the zeros they must be). The order keys are there only if the writer held
+// them (a reproducible run): files without them are those of other runs and of older versions.
 template <class Store, class F>
 void for_each_array(Store& s, F&& f) {
   for_each_field(kCheckpoint, [&](const auto& field) {
     using T = typename std::decay_t<decltype(field)>::value_type;
-    if (s.holds_gear_derivatives() || !field.carried_by(kGearOnly)) {
+    if (s.holds(field.use)) {
       f(field.name, s.*(field.member));
     } else if constexpr (std::is_const_v<Store>) {
+      if (!field.carried_by(kGearOnly)) return;
       const std::vector<T> zeros(s.n_local(), zero_value<T>());
       f(field.name, zeros);
     }
@@ -112,16 +114,21 @@ std::uint64_t mix(std::uint64_t h, const std::string& s) {
   return h;
 }
 
+std::uint64_t mix(std::uint64_t h, std::uint32_t v) {
+  return mix(h, static_cast<std::uint64_t>(v));
+}
 std::uint64_t mix(std::uint64_t h, std::int32_t v) {
-  return mix(h, static_cast<std::uint64_t>(static_cast<std::uint32_t>(v)));
+  return mix(h, static_cast<std::uint32_t>(v));
 }
 
 std::uint64_t particle_hash(const ParticleStore& s, std::size_t i) {
   std::uint64_t h = 0x67726169'6e666c6full;  // "grainflo"
   for_each_field(kCheckpoint, [&](const auto& field) {
     using T = typename std::decay_t<decltype(field)>::value_type;
-    const bool stored = s.holds_gear_derivatives() || !field.carried_by(kGearOnly);
-    h = mix(h, stored ? (s.*(field.member))[i] : zero_value<T>());
+    if (s.holds(field.use))
+      h = mix(h, (s.*(field.member))[i]);
+    else if (field.carried_by(kGearOnly))
+      h = mix(h, zero_value<T>());
   });
   h = mix(h, static_cast<std::uint64_t>(s.history.count(i)));
   for (const std::uint64_t key : s.history.partners(i)) h = mix(h, key);
@@ -579,6 +586,8 @@ CheckpointMeta read_checkpoint(const std::filesystem::path& path, ParticleStore&
         meta.version = static_cast<int>(version);
         // A velocity Verlet run's Gear derivatives are zeros: not read, not allocated.
         loaded.set_gear_derivatives(meta.parameters.integrator == IntegratorKind::kGear5);
+        loaded.set_order_keys(
+            H5Lexists(h5.get(), particles_path("order_key").c_str(), H5P_DEFAULT) > 0);
         stored_checksum = attributes.uint64("checksum");
 
         const hsize_t n = rows_of(h5.get(), particles_path("id"));

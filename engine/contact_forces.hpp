@@ -27,11 +27,11 @@ struct ContactCounts {
 /// the locals and the springs in the neighbour list's slots. Each pair is evaluated in the
 /// list's canonical orientation (the smaller global id as "i"), so both ranks that see a pair
 /// across a boundary compute it, and advance their copies of its spring, identically. The
-/// pairs are summed in list order: with a list ordered by ids (reproducible mode) each
-/// particle's forces are summed in the order of its partners' ids, so trajectories do not
-/// depend on how particles are spread over ranks or ordered. With rolling resistance (the laws'
-/// PairMaterial::rolling; the list's slots then hold a rolling spring too) each contact adds
-/// the epsd2 rolling torque (engine/rolling_resistance).
+/// pairs are summed in list order: with a list in canonical order (reproducible mode) each
+/// particle's forces are summed in its partners' canonical order (engine/canonical_order), so
+/// trajectories do not depend on how particles are spread over ranks or ordered. With rolling
+/// resistance (the laws' PairMaterial::rolling; the list's slots then hold a rolling spring
+/// too) each contact adds the epsd2 rolling torque (engine/rolling_resistance).
 class ContactForces {
  public:
   ContactForces(HertzMindlin particle_law, HertzMindlin wall_law, Vec3 gravity,

@@ -46,7 +46,7 @@ const std::byte* get_fields(ParticleStore& p, std::size_t i, unsigned traffic, c
 }
 
 std::size_t fixed_bytes(const ParticleStore& p, unsigned traffic) {
-  return field_bytes(traffic, p.holds_gear_derivatives());
+  return field_bytes(traffic, p);
 }
 
 // A migrant carries its whole history; a ghost only the springs it owns with particles.

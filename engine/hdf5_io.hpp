@@ -153,6 +153,13 @@ struct Stored<std::int32_t> {
   static constexpr const char* kName = "int32 little-endian";
 };
 template <>
+struct Stored<std::uint32_t> {
+  static hid_t file() { return H5T_STD_U32LE; }
+  static hid_t memory() { return H5T_NATIVE_UINT32; }
+  static constexpr hsize_t kColumns = 1;
+  static constexpr const char* kName = "uint32 little-endian";
+};
+template <>
 struct Stored<std::uint8_t> {
   static hid_t file() { return H5T_STD_U8LE; }
   static hid_t memory() { return H5T_NATIVE_UINT8; }

@@ -6,6 +6,7 @@
 #include <stdexcept>
 #include <utility>
 
+#include "engine/canonical_order.hpp"
 #include "engine/memory_usage.hpp"
 
 namespace grainflow {
@@ -55,25 +56,29 @@ void move_slots(std::vector<Vec3>& springs, std::vector<std::int32_t>& dest, std
   }
 }
 
-// Pairs in lexicographic order of (id_i, id_j): a counting sort by the rank of id_i among the
-// store's ids (one sort of the particles, not of the pairs), then each particle's few partners
-// by id.
-void sort_by_ids(PairVector& pairs, const ParticleStore& p) {
+// Pairs in lexicographic order of (first, second), where first is the place of the pair's
+// canonically earlier particle (engine/canonical_order) and second the other's: each
+// particle then meets its partners in canonical order, before them the pairs in which it is
+// second, after them those in which it is first. A counting sort by first, then each
+// particle's few partners.
+void sort_canonically(PairVector& pairs, const ParticleStore& p) {
+  const std::vector<std::uint32_t> place = canonical_places(p);
+  const auto first = [&](const NeighborPair& pair) {
+    return std::min(place[pair.i], place[pair.j]);
+  };
+  const auto second = [&](const NeighborPair& pair) {
+    return std::max(place[pair.i], place[pair.j]);
+  };
   const std::size_t n = p.size();
-  std::vector<std::uint32_t> order(n), rank(n);
-  for (std::uint32_t k = 0; k < n; ++k) order[k] = k;
-  std::sort(order.begin(), order.end(),
-            [&](std::uint32_t a, std::uint32_t b) { return p.id[a] < p.id[b]; });
-  for (std::uint32_t k = 0; k < n; ++k) rank[order[k]] = k;
   std::vector<std::uint32_t> begin(n + 1, 0);
-  for (const NeighborPair& pair : pairs) ++begin[rank[pair.i] + 1];
+  for (const NeighborPair& pair : pairs) ++begin[first(pair) + 1];
   for (std::size_t k = 0; k < n; ++k) begin[k + 1] += begin[k];
   PairVector sorted(pairs.size());
   std::vector<std::uint32_t> cursor(begin.begin(), begin.end() - 1);
-  for (const NeighborPair& pair : pairs) sorted[cursor[rank[pair.i]]++] = pair;
+  for (const NeighborPair& pair : pairs) sorted[cursor[first(pair)]++] = pair;
   for (std::size_t k = 0; k < n; ++k)
     std::sort(sorted.begin() + begin[k], sorted.begin() + begin[k + 1],
-              [&](const NeighborPair& l, const NeighborPair& r) { return p.id[l.j] < p.id[r.j]; });
+              [&](const NeighborPair& l, const NeighborPair& r) { return second(l) < second(r); });
   pairs.swap(sorted);
 }
 }  // namespace
@@ -87,16 +92,18 @@ std::int32_t NeighborList::new_spring() {
 }
 
 void NeighborList::build(ParticleStore& p, CellGrid& grid, const WallIndex& wall_index,
-                         const std::vector<PolygonWall>& walls, double t_s, bool by_ids) {
+                         const std::vector<PolygonWall>& walls, double t_s, bool canonical) {
   if (p.size() > std::numeric_limits<std::uint32_t>::max())
     throw std::length_error("NeighborList: more than 2^32 particles on one rank");
   if (p.history.width() != width_)
     throw std::logic_error("NeighborList::build: the history's width is not the list's");
+  if (canonical && !p.holds_order_keys())
+    throw std::logic_error("NeighborList::build: a canonical order needs the store's order keys");
   n_local_ = p.n_local();
   if (built_) begun_ = springs_.size() - std::min(springs_.size(), slots_at_build_);
   adopt_springs(p.history);
   grid.bin(p.x);
-  build_pairs(p, grid, by_ids);
+  build_pairs(p, grid, canonical);
   build_walls(p, grid, wall_index, walls, t_s);
   // The slots are the histories' springs; their partners go now, and the histories fill again
   // at store_history() or hand_history_back(). Memory peaks here (pairs, slots and partners).
@@ -122,7 +129,7 @@ void NeighborList::for_each_pair_in_reach(const ParticleStore& p, const CellGrid
   });
 }
 
-void NeighborList::build_pairs(const ParticleStore& p, const CellGrid& grid, bool by_ids) {
+void NeighborList::build_pairs(const ParticleStore& p, const CellGrid& grid, bool canonical) {
   auto [local_only, with_ghosts] = pairs_at_last_build_;
   if (local_only + with_ghosts == 0) {
     // The first build counts first: growing by doubling would hold up to three times the
@@ -146,10 +153,10 @@ void NeighborList::build_pairs(const ParticleStore& p, const CellGrid& grid, boo
     (locals ? pairs_ : ghost_pairs).push_back(pair);
   });
   pairs_at_last_build_ = {pairs_.size(), ghost_pairs.size()};
-  local_only_pairs_ = by_ids ? 0 : pairs_.size();
+  local_only_pairs_ = canonical ? 0 : pairs_.size();
   pairs_.insert(pairs_.end(), ghost_pairs.begin(), ghost_pairs.end());
   PairVector().swap(ghost_pairs);  // freed before the slots' lookups and the rest of the build
-  if (by_ids) sort_by_ids(pairs_, p);
+  if (canonical) sort_canonically(pairs_, p);
   trim(pairs_);
   for (NeighborPair& pair : pairs_) pair.slot = slot_of(p.history, pair.i, p.id[pair.j]);
 }

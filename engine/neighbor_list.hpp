@@ -57,11 +57,11 @@ class NeighborList {
   /// Builds the lists for the store's locals and ghosts (grid binned on all of them) and takes
   /// the store's history's springs as its slots (each pair gets its entry's), leaving the
   /// history empty. The pairs
-  /// of two locals come first (ListPart::kLocalOnly). With `by_ids`, all pairs are in kRest,
-  /// ordered by (id_i, id_j): each particle then meets its partners in increasing id order,
-  /// whatever the storage order (reproducible mode).
+  /// of two locals come first (ListPart::kLocalOnly). With `canonical`, all pairs are in
+  /// kRest, and each particle meets its partners in the canonical order of the store's order
+  /// keys and ids (engine/canonical_order), whatever the storage order (reproducible mode).
   void build(ParticleStore& p, CellGrid& grid, const WallIndex& wall_index,
-             const std::vector<PolygonWall>& walls, double t_s, bool by_ids);
+             const std::vector<PolygonWall>& walls, double t_s, bool canonical);
   /// Writes the springs in use back into the histories of the locals that own them (the
   /// canonical state), replacing what the histories held. The list stays as it was (a
   /// checkpoint in mid-run).
@@ -103,7 +103,7 @@ class NeighborList {
   std::size_t first_of(std::int32_t slot) const {
     return static_cast<std::size_t>(slot) * static_cast<std::size_t>(width_);
   }
-  void build_pairs(const ParticleStore& p, const CellGrid& grid, bool by_ids);
+  void build_pairs(const ParticleStore& p, const CellGrid& grid, bool canonical);
   void build_walls(const ParticleStore& p, const CellGrid& grid, const WallIndex& wall_index,
                    const std::vector<PolygonWall>& walls, double t_s);
   /// The histories' entries as store_history lays them out (one run per owner, in key

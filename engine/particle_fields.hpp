@@ -12,11 +12,12 @@ namespace grainflow {
 
 /// Which traffic carries a field (a bit set).
 enum FieldUse : unsigned {
-  kMigrate = 1u << 0,      ///< travels with a particle to its new owner
-  kGhostBuild = 1u << 1,   ///< copied into a neighbour's ghost when ghosts are built
-  kGhostUpdate = 1u << 2,  ///< refreshed in the ghost slots every step between builds
-  kCheckpoint = 1u << 3,   ///< written to checkpoints (and covered by their checksum)
-  kGearOnly = 1u << 4,     ///< only stored when the integrator is Gear's (empty otherwise)
+  kMigrate = 1u << 0,           ///< travels with a particle to its new owner
+  kGhostBuild = 1u << 1,        ///< copied into a neighbour's ghost when ghosts are built
+  kGhostUpdate = 1u << 2,       ///< refreshed in the ghost slots every step between builds
+  kCheckpoint = 1u << 3,        ///< written to checkpoints (and covered by their checksum)
+  kGearOnly = 1u << 4,          ///< only stored when the integrator is Gear's (empty otherwise)
+  kReproducibleOnly = 1u << 5,  ///< only stored in reproducible mode (empty otherwise)
 };
 
 /// One per-particle array of the store.
@@ -55,6 +56,8 @@ inline constexpr std::tuple kParticleFields{
     ParticleField<Vec3>{"force", &ParticleStore::force, kGearOnly},
     ParticleField<Vec3>{"torque", &ParticleStore::torque, kGearOnly},
     ParticleField<std::int32_t>{"contacts", &ParticleStore::contacts, kMigrate},
+    ParticleField<std::uint32_t>{"order_key", &ParticleStore::order_key,
+                                 kMigrate | kGhostBuild | kCheckpoint | kReproducibleOnly},
 };
 
 /// Calls f(field) for every field, in table order.
@@ -72,13 +75,12 @@ constexpr void for_each_field(unsigned traffic, F&& f) {
 }
 
 /// Calls f(field, array) for every field carried by any of the `traffic` bits (kAllFields: every
-/// field) that the store holds (Gear-only arrays only while it keeps them).
+/// field) that the store holds (the optional arrays only while it keeps them).
 inline constexpr unsigned kAllFields = ~0u;
 template <class Store, class F>
 void for_each_stored(Store& s, unsigned traffic, F&& f) {
   for_each_field([&](const auto& field) {
-    if ((traffic == kAllFields || field.carried_by(traffic)) &&
-        (s.holds_gear_derivatives() || !field.carried_by(kGearOnly)))
+    if ((traffic == kAllFields || field.carried_by(traffic)) && s.holds(field.use))
       f(field, s.*(field.member));
   });
 }
@@ -93,12 +95,11 @@ T zero_value() {
 }
 
 /// Bytes one particle's fields of the given traffic take in a message (fixed-size types
-/// only), for a store that holds Gear's derivatives or not.
-inline std::size_t field_bytes(unsigned traffic, bool gear) {
+/// only), for the arrays that store `s` holds.
+inline std::size_t field_bytes(unsigned traffic, const ParticleStore& s) {
   std::size_t bytes = 0;
-  for_each_field(traffic, [&](const auto& field) {
-    if (gear || !field.carried_by(kGearOnly))
-      bytes += sizeof(typename std::decay_t<decltype(field)>::value_type);
+  for_each_stored(s, traffic, [&](const auto& field, const auto&) {
+    bytes += sizeof(typename std::decay_t<decltype(field)>::value_type);
   });
   return bytes;
 }

@@ -55,11 +55,26 @@ void ParticleStore::reserve(std::size_t n) {
   history.reserve(n);
 }
 
+bool ParticleStore::holds(unsigned field_use) const {
+  return (gear_ || (field_use & kGearOnly) == 0) &&
+         (order_keys_ || (field_use & kReproducibleOnly) == 0);
+}
+
 void ParticleStore::set_gear_derivatives(bool on) {
   if (on == gear_) return;
   gear_ = on;
+  set_optional(kGearOnly, on);
+}
+
+void ParticleStore::set_order_keys(bool on) {
+  if (on == order_keys_) return;
+  order_keys_ = on;
+  set_optional(kReproducibleOnly, on);
+}
+
+void ParticleStore::set_optional(unsigned field_use, bool on) {
   for_each_field([&](const auto& field) {
-    if (!field.carried_by(kGearOnly)) return;
+    if (!field.carried_by(field_use)) return;
     auto& array = this->*(field.member);
     if (on) {
       array.assign(size(), zero_value<typename std::decay_t<decltype(field)>::value_type>());

@@ -48,6 +48,8 @@ class ParticleStore {
   std::vector<Vec3> force;             ///< N, summed each step (Gear only; see force_sums)
   std::vector<Vec3> torque;            ///< N m (Gear only)
   std::vector<std::int32_t> contacts;  ///< particle-particle plus wall contacts this step
+  /// Reproducible mode's locality key (engine/canonical_order; empty in default mode).
+  std::vector<std::uint32_t> order_key;
 
   ContactHistory history;  ///< tangential springs, held by the owning particle of each pair
 
@@ -89,6 +91,12 @@ class ParticleStore {
   /// Torque on local i from the last completed step, N m (I dw under velocity Verlet).
   Vec3 torque_nm(std::size_t i) const { return gear_ ? torque[i] : inertia[i] * dw[i]; }
   void set_gear_derivatives(bool on);
+  /// Whether order_key is stored (reproducible mode); off by default.
+  bool holds_order_keys() const { return order_keys_; }
+  void set_order_keys(bool on);
+  /// Whether the store holds the arrays of a field with these FieldUse bits
+  /// (engine/particle_fields): the optional ones only while they are switched on.
+  bool holds(unsigned field_use) const;
 
   /// Heap bytes held by the per-particle arrays and the contact history (capacity, not size).
   std::size_t memory_bytes() const;
@@ -96,7 +104,9 @@ class ParticleStore {
  private:
   void resize(std::size_t n);
   std::size_t n_local_ = 0;
+  void set_optional(unsigned field_use, bool on);
   bool gear_ = true;
+  bool order_keys_ = false;
 };
 
 }  // namespace grainflow

@@ -128,6 +128,14 @@ Simulation::Simulation(const CaseConfig& config, ParticleStore locals, std::int6
   store_.history.set_width(history_width(config.contacts));
   // The whole domain must fit the grid's cell indices, whatever part of it a box covers later.
   make_grid(config, config.domain_min, config.domain_max, cell_size_m_);
+  if (config.decomposition.reproducible) {
+    // A reproducible run's checkpoint brings the keys of its last re-key step.
+    keys_current_ = store_.holds_order_keys();
+    store_.set_order_keys(true);
+    locality_.emplace(config.domain_min, config.domain_max, cell_size_m_);
+  } else {
+    store_.set_order_keys(false);
+  }
   place_initial_planes();
   exchange_.migrate(store_, decomposition_);
 }
@@ -166,14 +174,20 @@ void Simulation::use_grid_of_my_box() {
   grid_box_ = box;
 }
 
-void Simulation::rebuild(double& comm_s) {
+void Simulation::rebuild(double& comm_s, bool rekey) {
   // The springs go back to their owners, which may now move to other ranks.
   list_.hand_history_back(store_);
   store_.clear_ghosts();
   double start = wall_time_s();
   exchange_.migrate(store_, decomposition_);
   comm_s += wall_time_s() - start;
-  if (step_ - last_resort_step_ >= kResortInterval) {
+  if (config_.decomposition.reproducible) {
+    if (rekey || !keys_current_) {
+      assign_order_keys(store_, *locality_);
+      keys_current_ = true;
+      resort();
+    }
+  } else if (step_ - last_resort_step_ >= kResortInterval) {
     resort();
     last_resort_step_ = step_;
   }
@@ -207,7 +221,7 @@ Simulation::GhostWait Simulation::evaluate_forces(double spring_dt_s, bool ghost
 void Simulation::notify_start() {
   started_ = true;
   double comm_s = 0;
-  collectively([&] { rebuild(comm_s); });
+  collectively([&] { rebuild(comm_s, false); });
   if (restarted_) {
     // The saved accelerations and springs are those the uninterrupted run had after its last
     // correction; evaluating forces here would rotate every spring once more.
@@ -240,6 +254,12 @@ double Simulation::agree_on_failures_and_displacement(const std::string& failure
   if (all[0] > 0) throw PeerFailure(step_context() + "another rank failed");
   if (stop_ == 0) stop_ = static_cast<int>(all[2]);
   return all[1];
+}
+
+bool Simulation::rekey_due() const {
+  // Every run of a reproducible case changes its keys at the same steps, and builds its lists
+  // there (a list's order follows the keys at its build).
+  return config_.decomposition.reproducible && step_ % kResortInterval == 0;
 }
 
 bool Simulation::rebuild_due(double max_displacement2_m2) {
@@ -281,7 +301,7 @@ void Simulation::step() {
   try {
     moved2 = agree_on_failures_and_displacement(failure, moved2);
     comm_s += wall_time_s() - start;
-    rebuilding = rebuild_due(moved2);
+    rebuilding = rebuild_due(moved2) || rekey_due();
   } catch (...) {
     exchange_.finish_ghost_update(store_);  // no message left pending
     throw;
@@ -293,7 +313,7 @@ void Simulation::step() {
     // The CPU time of a build less its messages (polled, so CPU time there is wall time).
     const double build_start = thread_cpu_time_s();
     double build_comm_s = 0;
-    collectively([&] { rebuild(build_comm_s); });
+    collectively([&] { rebuild(build_comm_s, rekey_due()); });
     comm_s += build_comm_s;
     compute_s += std::max(0.0, thread_cpu_time_s() - build_start - build_comm_s);
   }
@@ -393,17 +413,18 @@ std::string Simulation::check_state(double& max_displacement2_m2) const {
 }
 
 void Simulation::resort() {
-  // Called between migration and the ghost build, when the store holds no ghosts. Cell order
-  // (z, then y, then x) keeps neighbours close in memory. In reproducible mode the pair loop
-  // walks the particles in id order (engine/neighbor_list), so they are stored in id order.
-  if (!grid_) return;
+  // Called between migration and the ghost build, when the store holds no ghosts: an order
+  // that keeps neighbours close in memory. In default mode the cells of this rank's grid (z,
+  // then y, then x); in reproducible mode the canonical order, in which its pair loop walks
+  // the particles (engine/canonical_order).
   const std::size_t n = store_.n_local();
   std::vector<std::size_t> order(n);
   std::iota(order.begin(), order.end(), std::size_t{0});
   if (config_.decomposition.reproducible) {
     std::sort(order.begin(), order.end(),
-              [&](std::size_t a, std::size_t b) { return store_.id[a] < store_.id[b]; });
+              [&](std::size_t a, std::size_t b) { return canonically_before(store_, a, b); });
   } else {
+    if (!grid_) return;
     std::vector<std::uint32_t> cell(n);
     for (std::size_t i = 0; i < n; ++i)
       cell[i] = static_cast<std::uint32_t>(grid_->cell_index(store_.x[i]));

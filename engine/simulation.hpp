@@ -11,6 +11,7 @@
 
 #include <mpi.h>
 
+#include "engine/canonical_order.hpp"
 #include "engine/case_config.hpp"
 #include "engine/cell_grid.hpp"
 #include "engine/contact_forces.hpp"
@@ -97,7 +98,8 @@ class Simulation {
   double final_imbalance() { return balancer_.final_imbalance(); }
 
   /// Steps between re-sorts of the locals in cell order (memory locality), at the first
-  /// neighbour-list build after that many steps.
+  /// neighbour-list build after that many steps. In reproducible mode, the steps between new
+  /// order keys (engine/canonical_order), each with a build and a re-sort.
   static constexpr int kResortInterval = 100;
 
  private:
@@ -105,7 +107,9 @@ class Simulation {
              MPI_Comm comm);
   void place_initial_planes();
   bool rebuild_due(double max_displacement2_m2);
-  void rebuild(double& comm_s);
+  bool rekey_due() const;
+  /// Migration, ghosts and lists anew; with `rekey`, new order keys (reproducible mode).
+  void rebuild(double& comm_s, bool rekey);
   void use_grid_of_my_box();
   /// Time spent waiting for the ghosts, s: wall time (communication) and the thread CPU time
   /// polled meanwhile (not compute).
@@ -135,6 +139,8 @@ class Simulation {
   // Over my box and its halo; made anew when the box changes.
   std::optional<CellGrid> grid_;
   std::optional<WallIndex> wall_index_;
+  std::optional<LocalityGrid> locality_;  // reproducible mode's order keys
+  bool keys_current_ = false;             // the locals' order keys are set
   Box grid_box_;
   mutable NeighborList list_;  // store_history() writes its springs into the store
   ContactForces forces_;

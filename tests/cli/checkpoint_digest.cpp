@@ -26,8 +26,11 @@ std::uint64_t mix(std::uint64_t h, double d) {
 std::uint64_t mix(std::uint64_t h, const grainflow::Vec3& v) {
   return mix(mix(mix(h, v.x()), v.y()), v.z());
 }
+std::uint64_t mix(std::uint64_t h, std::uint32_t v) {
+  return mix(h, static_cast<std::uint64_t>(v));
+}
 std::uint64_t mix(std::uint64_t h, std::int32_t v) {
-  return mix(h, static_cast<std::uint64_t>(static_cast<std::uint32_t>(v)));
+  return mix(h, static_cast<std::uint32_t>(v));
 }
 
 std::uint64_t digest(const grainflow::ParticleStore& s) {
@@ -36,8 +39,9 @@ std::uint64_t digest(const grainflow::ParticleStore& s) {
   std::sort(order.begin(), order.end(), [&](auto a, auto b) { return s.id[a] < s.id[b]; });
   std::uint64_t h = 0;
   for (const std::size_t i : order) {
-    grainflow::for_each_field(grainflow::kCheckpoint,
-                              [&](const auto& field) { h = mix(h, (s.*(field.member))[i]); });
+    // The arrays the file holds (a velocity Verlet run's Gear derivatives are not read).
+    grainflow::for_each_stored(s, grainflow::kCheckpoint,
+                               [&](const auto&, const auto& array) { h = mix(h, array[i]); });
     for (int k = 0; k < s.history.count(i); ++k) {
       h = mix(h, s.history.partners(i)[k]);
       h = mix(h, s.history.springs(i)[k]);

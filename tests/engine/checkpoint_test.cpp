@@ -112,6 +112,8 @@ ParticleStore random_store(int rank, int ranks, std::uint64_t seed, const Layout
   // Gear's derivatives only where the recorded integrator is Gear's, as a run stores them.
   const bool gear = testing::checkpoint_test_config(seed).integrator == IntegratorKind::kGear5;
   s.set_gear_derivatives(gear);
+  // Order keys as a reproducible run holds them, for some seeds (1: none, 2 and 10: keys).
+  s.set_order_keys((seed / 2) % 2 == 1);
   const std::size_t n = count_on(rank, ranks, layout);
   s.append_locals(n);
   for (std::size_t i = 0; i < n; ++i) {
@@ -133,6 +135,7 @@ ParticleStore random_store(int rank, int ranks, std::uint64_t seed, const Layout
       s.w4[i] = vec(1.0e10);
       s.w5[i] = vec(1.0e13);
     }
+    if (s.holds_order_keys()) s.order_key[i] = static_cast<std::uint32_t>(rng());
     if (!layout.springs) continue;
     // Counts 0..kSlots, with particle 1 full and every 5th without contacts.
     const int count = i % 5 == 0 ? 0 : i == 1 ? 16 : static_cast<int>(rng() % (16 + 1));
@@ -214,6 +217,10 @@ std::string difference(const ParticleStore& a, std::size_t i, const ParticleStor
     field("w4", a.w4, b.w4);
     field("w5", a.w5, b.w5);
   }
+  if (a.holds_order_keys() != b.holds_order_keys())
+    d += " order keys held";
+  else if (a.holds_order_keys())
+    field("order_key", a.order_key, b.order_key);
   const int n = a.history.count(i);
   if (n != b.history.count(j)) {
     d += " history count";
@@ -560,6 +567,7 @@ TEST(Checkpoint, RefusesAFlippedBitInAnyDataset) {
   check("x5", flip_in_value(good, dir / "x5.h5", s.x5[9].x()));
   check("w", flip_in_value(good, dir / "w.h5", s.w[10].z()));
   check("w5", flip_in_value(good, dir / "w5.h5", s.w5[11].y()));
+  check("order_key", flip_in_value(good, dir / "order_key.h5", s.order_key[12]));
   check("partner", flip_in_value(good, dir / "partner.h5", s.history.partners(with_contacts)[0]));
   check("spring", flip_in_value(good, dir / "spring.h5", s.history.springs(with_contacts)[0].x()));
   check("step_attribute", flip_in_value(good, dir / "step_attribute.h5", test_meta(10).step));

@@ -1,6 +1,6 @@
 // The Verlet list against brute force: every pair within r_i + r_j + skin with at least one
 // local is listed once, in canonical orientation; after moves of less than half the skin every
-// touching pair is still listed; the ordering by ids; springs survive a build and a
+// touching pair is still listed; the canonical order; springs survive a build and a
 // store_history unchanged; wall candidates are the walls within r + skin/2.
 #include "engine/neighbor_list.hpp"
 
@@ -13,6 +13,7 @@
 #include <utility>
 #include <vector>
 
+#include "engine/canonical_order.hpp"
 #include "engine/contact_history.hpp"
 #include "support/test_case.hpp"
 
@@ -61,6 +62,26 @@ std::set<std::pair<std::uint64_t, std::uint64_t>> brute_force(const ParticleStor
   return pairs;
 }
 
+// Order keys on locals and ghosts, from cells coarse enough that many particles share one
+// (the ids then decide), as a reproducible run's are.
+void give_order_keys(ParticleStore& s) {
+  s.set_order_keys(true);
+  const LocalityGrid coarse(kLo, kHi, 0.006);
+  for (std::size_t i = 0; i < s.size(); ++i) s.order_key[i] = coarse.key(s.x[i]);
+}
+
+// Whether every particle meets its partners, in list order, in canonical order.
+bool partners_met_in_canonical_order(const ParticleStore& s, std::span<const NeighborPair> pairs) {
+  std::vector<std::int64_t> last(s.size(), -1);  // the last partner met, or -1
+  for (const NeighborPair& p : pairs)
+    for (const auto& [self, partner] : {std::pair(p.i, p.j), std::pair(p.j, p.i)}) {
+      if (last[self] >= 0 && !canonically_before(s, static_cast<std::size_t>(last[self]), partner))
+        return false;
+      last[self] = partner;
+    }
+  return true;
+}
+
 struct Fixture {
   ParticleStore s = random_store(1500, 300, 7);
   std::vector<PolygonWall> walls;
@@ -70,9 +91,10 @@ struct Fixture {
 };
 
 TEST(NeighborList, HoldsExactlyThePairsWithinReachOnceInCanonicalOrientation) {
-  for (const bool by_ids : {false, true}) {
+  for (const bool canonical : {false, true}) {
     Fixture f;
-    f.list.build(f.s, f.grid, f.index, f.walls, 0.0, by_ids);
+    if (canonical) give_order_keys(f.s);
+    f.list.build(f.s, f.grid, f.index, f.walls, 0.0, canonical);
     std::set<std::pair<std::uint64_t, std::uint64_t>> listed;
     for (const NeighborPair& p : f.list.pairs()) {
       EXPECT_LT(f.s.id[p.i], f.s.id[p.j]) << "orientation";
@@ -82,21 +104,43 @@ TEST(NeighborList, HoldsExactlyThePairsWithinReachOnceInCanonicalOrientation) {
     const auto expected = brute_force(f.s, kSkin);
     EXPECT_EQ(listed, expected);
     EXPECT_GT(expected.size(), 1000u) << "too sparse to prove anything";
-    if (by_ids) {
-      EXPECT_TRUE(std::is_sorted(
-          f.list.pairs().begin(), f.list.pairs().end(), [&](const auto& l, const auto& r) {
-            return std::pair(f.s.id[l.i], f.s.id[l.j]) < std::pair(f.s.id[r.i], f.s.id[r.j]);
-          }));
+    // The storage order (random here) must not matter.
+    if (canonical) {
+      EXPECT_TRUE(partners_met_in_canonical_order(f.s, f.list.pairs()));
     }
   }
 }
 
+// The check above can fail: the grid's own order does not meet partners in canonical order.
+TEST(NeighborList, ListInGridOrderFailsTheCanonicalCheck) {
+  Fixture f;
+  give_order_keys(f.s);
+  f.list.build(f.s, f.grid, f.index, f.walls, 0.0, false);
+  EXPECT_FALSE(partners_met_in_canonical_order(f.s, f.list.pairs()));
+}
+
+// The canonical order follows the keys, not the ids alone: with the keys reversed each particle
+// meets its partners in another order.
+TEST(NeighborList, CanonicalOrderFollowsTheOrderKeys) {
+  Fixture f;
+  give_order_keys(f.s);
+  f.list.build(f.s, f.grid, f.index, f.walls, 0.0, true);
+  std::vector<std::uint32_t> reversed(f.s.size());
+  for (std::size_t i = 0; i < f.s.size(); ++i) reversed[i] = 1000000 - f.s.order_key[i];
+  f.s.order_key.swap(reversed);
+  EXPECT_FALSE(partners_met_in_canonical_order(f.s, f.list.pairs()));
+  f.list.hand_history_back(f.s);
+  f.list.build(f.s, f.grid, f.index, f.walls, 0.0, true);
+  EXPECT_TRUE(partners_met_in_canonical_order(f.s, f.list.pairs()));
+}
+
 // The pairs of two locals come first, so that they can be evaluated while the ghosts are in
-// flight; by ids there is one part only.
+// flight; in canonical order there is one part only.
 TEST(NeighborList, PutsThePairsOfTwoLocalsFirst) {
-  for (const bool by_ids : {false, true}) {
+  for (const bool canonical : {false, true}) {
     Fixture f;
-    f.list.build(f.s, f.grid, f.index, f.walls, 0.0, by_ids);
+    if (canonical) give_order_keys(f.s);
+    f.list.build(f.s, f.grid, f.index, f.walls, 0.0, canonical);
     const std::size_t n_local = f.s.n_local();
     const auto local = f.list.pairs(ListPart::kLocalOnly);
     const auto rest = f.list.pairs(ListPart::kRest);
@@ -104,7 +148,7 @@ TEST(NeighborList, PutsThePairsOfTwoLocalsFirst) {
     for (const NeighborPair& p : local) EXPECT_TRUE(p.i < n_local && p.j < n_local);
     std::size_t two_locals_in_rest = 0;
     for (const NeighborPair& p : rest) two_locals_in_rest += p.i < n_local && p.j < n_local;
-    if (by_ids) {
+    if (canonical) {
       EXPECT_TRUE(local.empty());
       EXPECT_GT(two_locals_in_rest, 100u);
     } else {

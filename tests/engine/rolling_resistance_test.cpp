@@ -115,6 +115,7 @@ TEST(NeighborListWidth, RollingSpringsGoIntoSlotsAndBack) {
   // Particle 0 owns its contact with 1, particle 1 its contact with 2.
   s.history.set(0, std::vector<std::uint64_t>{11}, two_springs(1));
   s.history.set(1, std::vector<std::uint64_t>{12}, two_springs(2));
+  s.set_order_keys(true);  // all in one cell: the canonical order is by id
   std::vector<PolygonWall> walls;
   CellGrid grid(Vec3::Zero(), Vec3::Constant(0.02), 2.5e-3);
   WallIndex index(grid, walls, 1.5e-3);
