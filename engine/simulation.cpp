@@ -130,7 +130,7 @@ Simulation::Simulation(const CaseConfig& config, ParticleStore locals, std::int6
   make_grid(config, config.domain_min, config.domain_max, cell_size_m_);
   if (config.decomposition.reproducible) {
     // A reproducible run's checkpoint brings the keys of its last re-key step.
-    keys_current_ = store_.holds_order_keys();
+    keys_loaded_ = store_.holds_order_keys();
     store_.set_order_keys(true);
     locality_.emplace(config.domain_min, config.domain_max, cell_size_m_);
   } else {
@@ -182,9 +182,8 @@ void Simulation::rebuild(double& comm_s, bool rekey) {
   exchange_.migrate(store_, decomposition_);
   comm_s += wall_time_s() - start;
   if (config_.decomposition.reproducible) {
-    if (rekey || !keys_current_) {
+    if (rekey) {
       assign_order_keys(store_, *locality_);
-      keys_current_ = true;
       resort();
     }
   } else if (step_ - last_resort_step_ >= kResortInterval) {
@@ -221,7 +220,7 @@ Simulation::GhostWait Simulation::evaluate_forces(double spring_dt_s, bool ghost
 void Simulation::notify_start() {
   started_ = true;
   double comm_s = 0;
-  collectively([&] { rebuild(comm_s, false); });
+  collectively([&] { rebuild(comm_s, !keys_loaded_); });
   if (restarted_) {
     // The saved accelerations and springs are those the uninterrupted run had after its last
     // correction; evaluating forces here would rotate every spring once more.
@@ -298,10 +297,11 @@ void Simulation::step() {
   // as work.
   start = wall_time_s();
   bool rebuilding = false;
+  const bool rekey = rekey_due();
   try {
     moved2 = agree_on_failures_and_displacement(failure, moved2);
     comm_s += wall_time_s() - start;
-    rebuilding = rebuild_due(moved2) || rekey_due();
+    rebuilding = rebuild_due(moved2) || rekey;
   } catch (...) {
     exchange_.finish_ghost_update(store_);  // no message left pending
     throw;
@@ -313,7 +313,7 @@ void Simulation::step() {
     // The CPU time of a build less its messages (polled, so CPU time there is wall time).
     const double build_start = thread_cpu_time_s();
     double build_comm_s = 0;
-    collectively([&] { rebuild(build_comm_s, rekey_due()); });
+    collectively([&] { rebuild(build_comm_s, rekey); });
     comm_s += build_comm_s;
     compute_s += std::max(0.0, thread_cpu_time_s() - build_start - build_comm_s);
   }

@@ -140,7 +140,7 @@ class Simulation {
   std::optional<CellGrid> grid_;
   std::optional<WallIndex> wall_index_;
   std::optional<LocalityGrid> locality_;  // reproducible mode's order keys
-  bool keys_current_ = false;             // the locals' order keys are set
+  bool keys_loaded_ = false;              // the order keys came with the particles
   Box grid_box_;
   mutable NeighborList list_;  // store_history() writes its springs into the store
   ContactForces forces_;
