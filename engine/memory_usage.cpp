@@ -41,6 +41,12 @@ void return_large_blocks_when_freed() {
 #endif
 }
 
+void release_free_heap_pages() {
+#if defined(__GLIBC__)
+  malloc_trim(0);
+#endif
+}
+
 std::size_t resident_bytes() {
   return pages_to_bytes(read_statm().resident);
 }

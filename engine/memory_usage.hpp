@@ -10,6 +10,11 @@ namespace grainflow {
 /// the heap and, freed, stay resident (up to 110 B a particle on the 100k hopper). Call once,
 /// before the particles are made.
 void return_large_blocks_when_freed();
+/// Gives the whole free pages inside the heap back to the system (glibc's malloc_trim). The
+/// heap only shrinks from its top by itself; on 2 ranks the blocks that message traffic frees
+/// between a build's long-lived arrays stay resident (about 30 B a particle on the 100k
+/// hopper). Called once a list build, when the build's transient buffers are gone.
+void release_free_heap_pages();
 /// Resident set size now, bytes (0 where the system does not say).
 std::size_t resident_bytes();
 /// Largest resident set size so far (the high-water mark), bytes.

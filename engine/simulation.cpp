@@ -13,6 +13,7 @@
 #include "engine/communicator.hpp"
 #include "engine/errors.hpp"
 #include "engine/material.hpp"
+#include "engine/memory_usage.hpp"
 #include "engine/stop_request.hpp"
 
 namespace grainflow {
@@ -194,6 +195,8 @@ void Simulation::rebuild(double& comm_s, bool rekey) {
   exchange_.build_ghosts(store_, decomposition_, cell_size_m_);
   comm_s += wall_time_s() - start;
   use_grid_of_my_box();
+  // Migration's and the ghost build's buffers are gone; the list is about to be made anew.
+  release_free_heap_pages();
   list_.build(store_, *grid_, *wall_index_, walls_, time_s_, config_.decomposition.reproducible);
 }
 
