@@ -140,17 +140,50 @@ function(require_png image)
   endif()
 endfunction()
 
-# png_check arguments requiring the first `n` palette colours on `fraction` of the region each.
-function(palette_args n fraction out_var)
+# png_check arguments requiring palette colours `indices` on `fraction` of the region each.
+function(palette_args_of indices fraction out_var)
   set(args)
-  math(EXPR last "${n} - 1")
-  foreach(k RANGE ${last})
-    list(LENGTH palette_hues size)
+  list(LENGTH palette_hues size)
+  foreach(k IN LISTS indices)
     math(EXPR index "${k} % ${size}")
     list(GET palette_hues ${index} hue)
     list(APPEND args --hue ${hue}:12:${fraction})
   endforeach()
   set(${out_var} "${args}" PARENT_SCOPE)
+endfunction()
+
+# The same for the first `n` palette colours.
+function(palette_args n fraction out_var)
+  math(EXPR last "${n} - 1")
+  set(indices)
+  foreach(k RANGE ${last})
+    list(APPEND indices ${k})
+  endforeach()
+  palette_args_of("${indices}" ${fraction} args)
+  set(${out_var} "${args}" PARENT_SCOPE)
+endfunction()
+
+# The ranks that own particles in the last row of a run's diagnostics.csv (written at the last
+# step, that of the last image), and how many ranks there are in it.
+function(ranks_with_particles run out_var)
+  file(STRINGS "${OUT}/${run}/diagnostics.csv" lines)
+  list(GET lines 0 header)
+  list(GET lines -1 last)
+  string(REPLACE "," ";" names "${header}")
+  string(REPLACE "," ";" values "${last}")
+  set(ranks)
+  math(EXPR top "${NP} - 1")
+  foreach(r RANGE ${top})
+    list(FIND names "particles_${r}" column)
+    if(column LESS 0)
+      message(FATAL_ERROR "${OUT}/${run}/diagnostics.csv: no column particles_${r}")
+    endif()
+    list(GET values ${column} count)
+    if(count GREATER 0)
+      list(APPEND ranks ${r})
+    endif()
+  endforeach()
+  set(${out_var} "${ranks}" PARENT_SCOPE)
 endfunction()
 
 if(MODE STREQUAL "pipelines")
@@ -176,15 +209,22 @@ if(MODE STREQUAL "pipelines")
   endif()
   if(INSITU MATCHES "\"decomposition\"")
     require_series("${OUT}/run/images/decomposition" decomposition "${steps}")
-    # A rank may own few particles at the end (a thin top slab): any solid area of its colour.
-    palette_args(${NP} 0.0002 rank_hues)
     file(GLOB images "${OUT}/run/images/decomposition/*.png")
     foreach(image IN LISTS images)
       require_png("${image}" ${not_blank})
     endforeach()
-    # By the end the balancer has given every rank particles: each rank's colour fills solid
-    # areas (particles; --solid leaves out the boxes' outlines in the same colours) in the
-    # domain, left of the labels.
+    # Every rank that owns particles at the end shows them in its colour: solid areas
+    # (particles; --solid leaves out the boxes' outlines in the same colours) in the domain,
+    # left of the labels. The dynamic planes follow measured times, so how many a rank owns
+    # varies from run to run; a thin top slab may hold a single sphere, about 17 solid pixels
+    # (0.0002 of the region), so 0.0001 each.
+    ranks_with_particles(run owning)
+    list(LENGTH owning n_owning)
+    if(n_owning LESS 2)
+      message(FATAL_ERROR "${OUT}/run: ${n_owning} rank(s) own particles at the end; the "
+                          "decomposition view would show no subdomains")
+    endif()
+    palette_args_of("${owning}" 0.0001 rank_hues)
     list(GET images -1 last)
     require_png("${last}" --region 0:0.06:0.55:1 --solid 2 ${rank_hues})
   endif()
