@@ -14,6 +14,7 @@
 #include <functional>
 #include <limits>
 #include <stdexcept>
+#include <string_view>
 #include <system_error>
 #include <utility>
 #include <vector>
@@ -121,7 +122,12 @@ std::uint64_t mix(std::uint64_t h, std::int32_t v) {
   return mix(h, static_cast<std::uint32_t>(v));
 }
 
-std::uint64_t particle_hash(const ParticleStore& s, std::size_t i) {
+// Files of versions 1-3 also hold particles/mass and particles/inertia, after the radius.
+// They are derived from the radius and the density now, and not read: the checksum covers
+// them as derived, which are the values those versions stored, to the bit.
+constexpr int kLastVersionWithStoredMass = 3;
+
+std::uint64_t particle_hash(const ParticleStore& s, std::size_t i, int version) {
   std::uint64_t h = 0x67726169'6e666c6full;  // "grainflo"
   for_each_field(kCheckpoint, [&](const auto& field) {
     using T = typename std::decay_t<decltype(field)>::value_type;
@@ -129,6 +135,8 @@ std::uint64_t particle_hash(const ParticleStore& s, std::size_t i) {
       h = mix(h, (s.*(field.member))[i]);
     else if (field.carried_by(kGearOnly))
       h = mix(h, zero_value<T>());
+    if (version <= kLastVersionWithStoredMass && std::string_view(field.name) == "radius")
+      h = mix(mix(h, s.mass_kg(i)), s.inertia_kg_m2(i));
   });
   h = mix(h, static_cast<std::uint64_t>(s.history.count(i)));
   for (const std::uint64_t key : s.history.partners(i)) h = mix(h, key);
@@ -173,9 +181,9 @@ std::uint64_t meta_hash(const CheckpointMeta& m) {
   return h;
 }
 
-std::uint64_t local_particle_hash(const ParticleStore& s) {
+std::uint64_t local_particle_hash(const ParticleStore& s, int version) {
   std::uint64_t sum = 0;
-  for (std::size_t i = 0; i < s.n_local(); ++i) sum += particle_hash(s, i);
+  for (std::size_t i = 0; i < s.n_local(); ++i) sum += particle_hash(s, i, version);
   return sum;
 }
 
@@ -419,7 +427,8 @@ void write_checkpoint(const std::filesystem::path& path, CheckpointMeta meta,
   MPI_Allreduce(MPI_IN_PLACE, lo_hi.data(), 2, MPI_UINT64_T, MPI_MIN, comm);
   if (lo_hi[0] != ~lo_hi[1])
     throw std::logic_error("write_checkpoint: the ranks passed different CheckpointMeta");
-  const std::uint64_t checksum = meta_hash(meta) + sum_all(local_particle_hash(store), comm);
+  const std::uint64_t checksum =
+      meta_hash(meta) + sum_all(local_particle_hash(store, meta.version), comm);
 
   // The history, flattened in particle order; the rolling springs in a dataset of their own,
   // so that the tangential one keeps the layout of files without rolling resistance.
@@ -584,6 +593,7 @@ CheckpointMeta read_checkpoint(const std::filesystem::path& path, ParticleStore&
                         std::to_string(kCheckpointVersion));
         meta = read_meta(attributes, version);
         meta.version = static_cast<int>(version);
+        loaded.set_density_kg_m3(meta.parameters.particle_material.density_kg_m3);
         // A velocity Verlet run's Gear derivatives are zeros: not read, not allocated.
         loaded.set_gear_derivatives(meta.parameters.integrator == IntegratorKind::kGear5);
         loaded.set_order_keys(
@@ -651,7 +661,7 @@ CheckpointMeta read_checkpoint(const std::filesystem::path& path, ParticleStore&
         read_rows(partner_set.get(), "contacts/partner",
                   loaded.history.all_partners_to_fill().data(), springs, dxpl.get());
         read_springs(loaded.history, spring_set.get(), rolling_set.get(), springs, dxpl.get());
-        local_hash = local_particle_hash(loaded);
+        local_hash = local_particle_hash(loaded, meta.version);
       },
       comm));
   // Hashed from what the store now holds, so the check covers the whole way from disk.
@@ -666,6 +676,9 @@ CheckpointMeta read_checkpoint(const std::filesystem::path& path, ParticleStore&
   spring_set.reset();
   rolling_set.reset();
   h5.reset();
+  // HDF5 keeps the blocks a read freed on its own free lists (about 0.4 MB a rank for the 100k
+  // hopper); they would stay resident for the whole run.
+  H5garbage_collect();
   store = std::move(loaded);
   return meta;
 }

@@ -15,10 +15,12 @@
 namespace grainflow {
 
 /// Bumped whenever the file layout changes; other versions are refused, never guessed at.
-inline constexpr int kCheckpointVersion = 3;
+inline constexpr int kCheckpointVersion = 4;
 /// Version 1 had no contact-model attributes: it is read as the tangential "history" model with
 /// the particle-wall pair at the mean of the two materials, what grainflow then always ran.
 /// Versions 1 and 2 had no rolling resistance: they are read as rolling "none".
+/// Versions 1 to 3 stored particles/mass and particles/inertia; they are derived now (checksum
+/// included: engine/checkpoint.cpp, kLastVersionWithStoredMass).
 inline constexpr int kOldestReadableCheckpointVersion = 1;
 
 /// The case values that the stored state depends on: a restart under different ones would

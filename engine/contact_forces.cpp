@@ -116,7 +116,7 @@ void ContactForces::add_gravity(ParticleStore& p) const {
   std::vector<Vec3>& force = p.force_sums();
   std::vector<Vec3>& torque = p.torque_sums();
   for (std::size_t i = 0; i < p.n_local(); ++i) {
-    force[i] = p.mass[i] * gravity_;
+    force[i] = p.mass_kg(i) * gravity_;
     torque[i].setZero();
     p.contacts[i] = 0;
   }
@@ -130,7 +130,7 @@ struct PairArrays {
         v(p.v.data()),
         w(p.w.data()),
         radius(p.radius.data()),
-        mass(p.mass.data()),
+        mass_per_cubed_radius(p.mass_per_cubed_radius()),
         id(p.id.data()),
         force(p.force_sums().data()),
         torque(p.torque_sums().data()),
@@ -140,12 +140,13 @@ struct PairArrays {
   const Vec3* v;
   const Vec3* w;
   const double* radius;
-  const double* mass;
+  double mass_per_cubed_radius;
   const std::uint64_t* id;
   Vec3* force;
   Vec3* torque;
   std::int32_t* contacts;
   std::size_t n_local;
+  double mass_kg(std::size_t i) const { return sphere_mass_kg(mass_per_cubed_radius, radius[i]); }
 };
 
 namespace {
@@ -155,22 +156,32 @@ constexpr std::size_t kChunkPairs = 512;
 static_assert(kChunkPairs <= 1 << 16, "touching positions are 16-bit");
 static_assert(kNoSpring == -1, "find_touching sets kNoSpring by or-ing all bits");
 
-// Writes the positions (in `pairs`) of the pairs whose spheres overlap, in list order, and
-// returns how many; the others forget their spring (a contact that ended). Branch-free: about a
-// third of the list touches, in no pattern a branch predictor could learn.
-std::size_t find_touching(const Vec3* x, const double* radius, std::span<NeighborPair> pairs,
-                          std::array<std::uint16_t, kChunkPairs>& touching) {
-  std::size_t n = 0;
+// The pairs of one chunk that touch, and the slots of the contacts that ended there.
+struct ChunkContacts {
+  std::array<std::uint16_t, kChunkPairs> touching;  // positions in the chunk, in list order
+  std::array<std::int32_t, kChunkPairs> ended;
+  std::size_t n_touching = 0, n_ended = 0;
+};
+
+// Finds the pairs whose spheres overlap; the others forget their spring, and a spring so
+// forgotten (a contact that ended) is noted for the list to reuse. Branch-free: about a third of
+// the list touches, in no pattern a branch predictor could learn.
+void find_touching(const Vec3* x, const double* radius, std::span<NeighborPair> pairs,
+                   ChunkContacts& out) {
+  std::size_t n = 0, n_ended = 0;
   for (std::size_t k = 0; k < pairs.size(); ++k) {
     NeighborPair& pair = pairs[k];
     const double r_sum = radius[pair.i] + radius[pair.j];
     const bool touches = (x[pair.i] - x[pair.j]).squaredNorm() < r_sum * r_sum;
-    touching[n] = static_cast<std::uint16_t>(k);
+    out.touching[n] = static_cast<std::uint16_t>(k);
     n += touches ? 1 : 0;
+    out.ended[n_ended] = pair.slot;
+    n_ended += static_cast<std::size_t>(!touches & (pair.slot != kNoSpring));
     // slot | -1 is kNoSpring: a store on every pair, not a branch (as GCC makes of ?:).
     pair.slot |= static_cast<std::int32_t>(touches) - 1;
   }
-  return n;
+  out.n_touching = n;
+  out.n_ended = n_ended;
 }
 }  // namespace
 
@@ -178,12 +189,15 @@ template <bool kRolling>
 std::int64_t ContactForces::add_pair_forces(ParticleStore& p, NeighborList& list,
                                             std::span<NeighborPair> pairs, double dt_s) const {
   const PairArrays a(p);
-  std::array<std::uint16_t, kChunkPairs> touching;
+  ChunkContacts contacts;
+  const auto& touching = contacts.touching;
   std::int64_t owned_pairs = 0;
   for (std::size_t begin = 0; begin < pairs.size(); begin += kChunkPairs) {
     const std::span<NeighborPair> chunk =
         pairs.subspan(begin, std::min(kChunkPairs, pairs.size() - begin));
-    const std::size_t n = find_touching(a.x, a.radius, chunk, touching);
+    find_touching(a.x, a.radius, chunk, contacts);
+    for (std::size_t e = 0; e < contacts.n_ended; ++e) list.release_spring(contacts.ended[e]);
+    const std::size_t n = contacts.n_touching;
     for (std::size_t t = 0; t < n; t += kLanes) {
       // A last, partial pack repeats its first pair in the lanes left over; they are not kept.
       const int used = static_cast<int>(std::min<std::size_t>(kLanes, n - t));
@@ -213,7 +227,7 @@ PackInput gather(const PairArrays& a, NeighborList& list,
     in.v_i.set_lane(l, a.v[i]), in.v_j.set_lane(l, a.v[j]);
     in.w_i.set_lane(l, a.w[i]), in.w_j.set_lane(l, a.w[j]);
     in.r_i[l] = a.radius[i], in.r_j[l] = a.radius[j];
-    in.m_i[l] = a.mass[i], in.m_j[l] = a.mass[j];
+    in.m_i[l] = a.mass_kg(i), in.m_j[l] = a.mass_kg(j);
     const std::int32_t slot = pack[l]->slot;
     in.spring.set_lane(l, slot == kNoSpring ? zero : list.spring(slot));
   }
@@ -247,6 +261,7 @@ std::int64_t ContactForces::add_pack_forces(const PairArrays& a, NeighborList& l
   for (int l = 0; l < used; ++l) {
     NeighborPair& pair = *pack[l];
     if (!touches[l]) {
+      if (pair.slot != kNoSpring) list.release_spring(pair.slot);
       pair.slot = kNoSpring;
       continue;
     }
@@ -305,7 +320,7 @@ std::int64_t ContactForces::add_wall_forces(ParticleStore& p, NeighborList& list
       c.overlap_m = r - dist;
       c.relative_velocity = p.v[i] + c.normal.cross(dist * p.w[i]);
       c.effective_radius_m = r;
-      c.effective_mass_kg = p.mass[i];
+      c.effective_mass_kg = p.mass_kg(i);
       std::int32_t& slot = candidates[t.candidate].slot;
       if (slot == kNoSpring) slot = list.new_spring();
       const ContactForce f = wall_law_.evaluate(c, list.spring(slot), dt_s);
@@ -323,7 +338,9 @@ std::int64_t ContactForces::add_wall_forces(ParticleStore& p, NeighborList& list
     for (std::uint32_t c = 0; c < candidates.size(); ++c) {
       bool touched = false;
       for (int s = 0; s < n_touch && !touched; ++s) touched = touches[s].candidate == c;
-      if (!touched) candidates[c].slot = kNoSpring;
+      if (touched || candidates[c].slot == kNoSpring) continue;
+      list.release_spring(candidates[c].slot);
+      candidates[c].slot = kNoSpring;
     }
   }
   return touches_total;

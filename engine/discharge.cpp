@@ -99,8 +99,8 @@ void DischargeMonitor::sample(const SimulationView& v) {
     const bool below = p.x[i].z() < orifice_z_m_;
     const bool was_below = below_.contains(p.id[i]);
     ++counts[below ? 1 : 0];
-    masses[1] += p.mass[i];
-    if (below) masses[0] += p.mass[i];
+    masses[1] += p.mass_kg(i);
+    if (below) masses[0] += p.mass_kg(i);
     if (below && !was_below) went_down.push_back(p.id[i]);
     if (!below && was_below) went_up.push_back(p.id[i]);
   }

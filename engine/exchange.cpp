@@ -111,22 +111,70 @@ Exchange::Exchange(MPI_Comm comm) : comm_(comm) {
   MPI_Comm_size(comm_, &size_);
 }
 
+Exchange::~Exchange() {
+  int finalized = 0;
+  MPI_Finalized(&finalized);
+  if (!finalized) free_rounds();
+}
+
+void Exchange::free_rounds() {
+  for (FaceRound& round : rounds_)
+    for (MPI_Datatype* t : {&round.recv_low_slots, &round.recv_high_slots})
+      if (*t != MPI_DATATYPE_NULL) MPI_Type_free(t);
+  rounds_.clear();
+}
+
+namespace {
+// Ghost slots [first, first + n) as one datatype over absolute addresses: each kGhostUpdate
+// array's rows of them, in table order, which is how post_update_round packs them.
+MPI_Datatype ghost_slots(ParticleStore& p, std::size_t first, std::size_t n) {
+  if (n == 0) return MPI_DATATYPE_NULL;
+  std::vector<int> lengths;
+  std::vector<MPI_Aint> addresses;
+  for_each_stored(p, kGhostUpdate, [&](const auto&, auto& array) {
+    MPI_Aint address = 0;
+    MPI_Get_address(array.data() + first, &address);
+    addresses.push_back(address);
+    lengths.push_back(message_count(n * sizeof(array[first])));
+  });
+  MPI_Datatype type = MPI_DATATYPE_NULL;
+  MPI_Type_create_hindexed(static_cast<int>(lengths.size()), lengths.data(), addresses.data(),
+                           MPI_BYTE, &type);
+  MPI_Type_commit(&type);
+  return type;
+}
+}  // namespace
+
+void Exchange::describe_ghost_slots(ParticleStore& p) {
+  // After the last round: appending a round's ghosts may move the arrays.
+  for (FaceRound& round : rounds_) {
+    round.recv_low_slots = ghost_slots(p, round.first, round.n_low);
+    round.recv_high_slots = ghost_slots(p, round.first + round.n_low, round.n_high);
+  }
+  ghost_arrays_at_build_ = p.x.data();
+}
+
 void Exchange::post_faces(int low, int high, int tag, std::span<std::byte> recv_low,
                           std::span<std::byte> recv_high, std::span<const std::byte> send_low,
                           std::span<const std::byte> send_high) {
   // Receives first, so that messages land in place rather than in MPI's unexpected queue.
-  auto irecv = [&](std::span<std::byte> buf, int source, int t) {
-    MPI_Request& r = requests_.emplace_back();
-    MPI_Irecv(buf.data(), message_count(buf.size()), MPI_BYTE, source, t, comm_, &r);
-  };
-  auto isend = [&](std::span<const std::byte> buf, int target, int t) {
-    MPI_Request& r = requests_.emplace_back();
-    MPI_Isend(buf.data(), message_count(buf.size()), MPI_BYTE, target, t, comm_, &r);
+  const auto irecv = [&](std::span<std::byte> buf, int source, int t) {
+    post_receive(buf.data(), message_count(buf.size()), MPI_BYTE, source, t);
   };
   if (low >= 0) irecv(recv_low, low, tag);
   if (high >= 0) irecv(recv_high, high, tag + 1);
-  if (low >= 0) isend(send_low, low, tag + 1);
-  if (high >= 0) isend(send_high, high, tag);
+  if (low >= 0) post_send(send_low, low, tag + 1);
+  if (high >= 0) post_send(send_high, high, tag);
+}
+
+void Exchange::post_receive(void* buf, int count, MPI_Datatype type, int source, int tag) {
+  MPI_Request& r = requests_.emplace_back();
+  MPI_Irecv(buf, count, type, source, tag, comm_, &r);
+}
+
+void Exchange::post_send(std::span<const std::byte> buf, int target, int tag) {
+  MPI_Request& r = requests_.emplace_back();
+  MPI_Isend(buf.data(), message_count(buf.size()), MPI_BYTE, target, tag, comm_, &r);
 }
 
 void Exchange::wait_all() {
@@ -140,8 +188,9 @@ std::int64_t Exchange::migrate(ParticleStore& p, const Decomposition& d) {
     throw std::logic_error("Exchange::migrate: decomposition does not match the communicator");
   const std::size_t n = p.n_local();
   const auto ranks = static_cast<std::size_t>(size_);
-  keep_.resize(n);
-  dest_.resize(n);
+  // Per-particle scratch, not held between builds (5 B a particle).
+  std::vector<std::uint8_t> keep(n);
+  std::vector<int> dest(n);
   send_meta_.assign(2 * ranks, 0);
   recv_meta_.assign(2 * ranks, 0);
   std::int64_t sent = 0;
@@ -149,8 +198,8 @@ std::int64_t Exchange::migrate(ParticleStore& p, const Decomposition& d) {
   for (std::size_t i = 0; i < n; ++i) {
     // Nearly everyone stays: the box test is cheaper than the search among the planes.
     const int r = box.contains(p.x[i]) ? rank_ : d.owner_of(p.x[i]);
-    dest_[i] = r;
-    keep_[i] = r == rank_;
+    dest[i] = r;
+    keep[i] = r == rank_;
     if (r == rank_) continue;
     send_meta_[2 * r] += static_cast<std::int64_t>(migrant_size(p, i));
     send_meta_[2 * r + 1] += 1;
@@ -171,24 +220,21 @@ std::int64_t Exchange::migrate(ParticleStore& p, const Decomposition& d) {
   recv_.resize(recv_offset_[ranks]);
   cursor_.assign(send_offset_.begin(), send_offset_.end() - 1);
   for (std::size_t i = 0; i < n; ++i)
-    if (!keep_[i]) cursor_[dest_[i]] += pack_migrant(p, i, send_.data() + cursor_[dest_[i]]);
+    if (!keep[i]) cursor_[dest[i]] += pack_migrant(p, i, send_.data() + cursor_[dest[i]]);
 
   for (std::size_t r = 0; r < ranks; ++r) {
     const std::size_t bytes = recv_offset_[r + 1] - recv_offset_[r];
     if (bytes == 0) continue;
-    MPI_Request& req = requests_.emplace_back();
-    MPI_Irecv(recv_.data() + recv_offset_[r], message_count(bytes), MPI_BYTE, static_cast<int>(r),
-              kTagMigrate, comm_, &req);
+    post_receive(recv_.data() + recv_offset_[r], message_count(bytes), MPI_BYTE,
+                 static_cast<int>(r), kTagMigrate);
   }
   for (std::size_t r = 0; r < ranks; ++r) {
     const std::size_t bytes = send_offset_[r + 1] - send_offset_[r];
     if (bytes == 0) continue;
-    MPI_Request& req = requests_.emplace_back();
-    MPI_Isend(send_.data() + send_offset_[r], message_count(bytes), MPI_BYTE, static_cast<int>(r),
-              kTagMigrate, comm_, &req);
+    post_send(std::span(send_.data() + send_offset_[r], bytes), static_cast<int>(r), kTagMigrate);
   }
   // The departed are already packed: compact while the messages travel.
-  p.remove_locals(keep_);
+  p.remove_locals(keep);
   const std::size_t first = p.append_locals(arriving);
   wait_all();
   // recv_ is ordered by source rank, so the arrivals' order does not depend on timing.
@@ -208,7 +254,7 @@ void Exchange::build_ghosts(ParticleStore& p, const Decomposition& d, double cut
   // two boxes away. The planes are shared, so every rank throws here alike, before any message.
   if (!d.boxes_at_least(cutoff_m))
     throw std::logic_error("Exchange::build_ghosts: a box is narrower than the cutoff");
-  rounds_.clear();
+  free_rounds();
   for (int axis = 0; axis < 3; ++axis) {
     if (d.grid()[axis] == 1) continue;
     FaceRound& round = rounds_.emplace_back();
@@ -217,8 +263,9 @@ void Exchange::build_ghosts(ParticleStore& p, const Decomposition& d, double cut
     round.high = d.neighbour(axis, 1);
     build_round(p, round, d.my_box(), cutoff_m);
   }
-  // The build's records carry whole rows and histories; the updates until the next build need
-  // a fraction of that (x, v, w), so the buffers are not held at the build's size.
+  describe_ghost_slots(p);
+  // The build's records carry whole rows and histories; the updates until the next build send
+  // a fraction of that (x, v, w) and receive into the ghost slots, so the buffers are not held.
   for (std::vector<std::byte>* buffer : {&send_low_, &send_high_, &recv_low_, &recv_high_})
     std::vector<std::byte>().swap(*buffer);
 }
@@ -278,9 +325,11 @@ void Exchange::update_ghosts(ParticleStore& p) {
   finish_ghost_update(p);
 }
 
-void Exchange::start_ghost_update(const ParticleStore& p) {
+void Exchange::start_ghost_update(ParticleStore& p) {
   if (update_in_flight_) throw std::logic_error("Exchange: a ghost update is already in flight");
   if (rounds_.empty()) return;
+  if (p.x.data() != ghost_arrays_at_build_)
+    throw std::logic_error("Exchange: the store's arrays moved since the ghost build");
   post_update_round(p, rounds_.front());
   update_in_flight_ = true;
 }
@@ -293,28 +342,31 @@ void Exchange::finish_ghost_update(ParticleStore& p) {
   for (std::size_t r = 0; r < rounds_.size(); ++r) {
     if (r > 0) post_update_round(p, rounds_[r]);
     wait_all();
-    const FaceRound& round = rounds_[r];
-    const std::byte* c = recv_low_.data();
-    for (std::size_t k = 0; k < round.n_low; ++k)
-      c = get_fields(p, round.first + k, kGhostUpdate, c);
-    c = recv_high_.data();
-    for (std::size_t k = 0; k < round.n_high; ++k)
-      c = get_fields(p, round.first + round.n_low + k, kGhostUpdate, c);
   }
 }
 
 void Exchange::post_update_round(const ParticleStore& p, const FaceRound& round) {
-  const std::size_t record = fixed_bytes(p, kGhostUpdate);
-  send_low_.resize(round.send_low.size() * record);
-  send_high_.resize(round.send_high.size() * record);
-  recv_low_.resize(round.n_low * record);
-  recv_high_.resize(round.n_high * record);
-  std::byte* o = send_low_.data();
-  for (const std::uint32_t i : round.send_low) o = put_fields(p, i, kGhostUpdate, o);
-  o = send_high_.data();
-  for (const std::uint32_t i : round.send_high) o = put_fields(p, i, kGhostUpdate, o);
-  post_faces(round.low, round.high, kTagUpdateBase + 2 * round.axis, recv_low_, recv_high_,
-             send_low_, send_high_);
+  // Field by field, as the receiver's ghost_slots type lays the bytes out.
+  const auto pack = [&](const std::vector<std::uint32_t>& sent, std::vector<std::byte>& out) {
+    out.resize(sent.size() * fixed_bytes(p, kGhostUpdate));
+    std::byte* o = out.data();
+    for_each_stored(p, kGhostUpdate, [&](const auto&, const auto& array) {
+      for (const std::uint32_t i : sent) o = put(o, array[i]);
+    });
+  };
+  pack(round.send_low, send_low_);
+  pack(round.send_high, send_high_);
+  const int tag = kTagUpdateBase + 2 * round.axis;
+  const auto irecv = [&](MPI_Datatype slots, int source, int t) {
+    if (slots == MPI_DATATYPE_NULL)
+      post_receive(nullptr, 0, MPI_BYTE, source, t);  // no ghosts from that side
+    else
+      post_receive(MPI_BOTTOM, 1, slots, source, t);
+  };
+  if (round.low >= 0) irecv(round.recv_low_slots, round.low, tag);
+  if (round.high >= 0) irecv(round.recv_high_slots, round.high, tag + 1);
+  if (round.low >= 0) post_send(send_low_, round.low, tag + 1);
+  if (round.high >= 0) post_send(send_high_, round.high, tag);
 }
 
 }  // namespace grainflow

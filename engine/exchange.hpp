@@ -18,6 +18,9 @@ namespace grainflow {
 class Exchange {
  public:
   explicit Exchange(MPI_Comm comm);
+  ~Exchange();
+  Exchange(const Exchange&) = delete;
+  Exchange& operator=(const Exchange&) = delete;
 
   /// Sends each local particle outside my box to the rank that owns it (however far away),
   /// with every field the table marks kMigrate and its whole contact history, and appends the
@@ -40,20 +43,24 @@ class Exchange {
   void update_ghosts(ParticleStore& p);
   /// update_ghosts in two halves, so that work reading no ghost can run while the messages
   /// travel: start packs and posts the first round (the store may be read, and its non-ghost
-  /// fields written, until finish); finish waits, unpacks and runs the later rounds, each after
-  /// the one whose ghosts it forwards. Every start must be finished, also when the work between
-  /// them throws.
-  void start_ghost_update(const ParticleStore& p);
+  /// fields written, until finish: the messages land straight in the ghost slots); finish waits
+  /// and runs the later rounds, each after the one whose ghosts it forwards. Every start must
+  /// be finished, also when the work between them throws. The store's arrays must not have
+  /// moved since the build (std::logic_error).
+  void start_ghost_update(ParticleStore& p);
   void finish_ghost_update(ParticleStore& p);
 
  private:
   /// One axis of the ghost build: the indices sent down (low) and up (high), and the ghosts
-  /// received from below and above, [first, first + n_low) then n_high more.
+  /// received from below and above, [first, first + n_low) then n_high more. An update's
+  /// message from each side is received as recv_low_slots / recv_high_slots: the kGhostUpdate
+  /// arrays' rows of those ghosts, in place (MPI_DATATYPE_NULL: no ghosts from that side).
   struct FaceRound {
     int axis = 0;
     int low = -1, high = -1;
     std::vector<std::uint32_t> send_low, send_high;
     std::size_t first = 0, n_low = 0, n_high = 0;
+    MPI_Datatype recv_low_slots = MPI_DATATYPE_NULL, recv_high_slots = MPI_DATATYPE_NULL;
   };
 
   /// Posts receives from and sends to the face neighbours low and high (-1: none) without
@@ -61,9 +68,13 @@ class Exchange {
   void post_faces(int low, int high, int tag, std::span<std::byte> recv_low,
                   std::span<std::byte> recv_high, std::span<const std::byte> send_low,
                   std::span<const std::byte> send_high);
+  void post_receive(void* buf, int count, MPI_Datatype type, int source, int tag);
+  void post_send(std::span<const std::byte> buf, int target, int tag);
   void wait_all();
   void build_round(ParticleStore& p, FaceRound& round, const Box& box, double cutoff_m);
   void post_update_round(const ParticleStore& p, const FaceRound& round);
+  void describe_ghost_slots(ParticleStore& p);
+  void free_rounds();
 
   MPI_Comm comm_;
   int rank_ = 0;
@@ -71,14 +82,13 @@ class Exchange {
   std::vector<MPI_Request> requests_;
 
   // Migration: one buffer each way, grouped by rank; per rank (bytes, particles) pairs.
-  std::vector<std::uint8_t> keep_;
-  std::vector<int> dest_;
   std::vector<std::int64_t> send_meta_, recv_meta_;
   std::vector<std::size_t> send_offset_, recv_offset_, cursor_;
   std::vector<std::byte> send_, recv_;
 
   // Ghosts: the rounds of the last build, and one face pair's buffers.
   std::vector<FaceRound> rounds_;
+  const void* ghost_arrays_at_build_ = nullptr;  // p.x.data(): the slots' types point into it
   bool update_in_flight_ = false;
   std::vector<std::byte> send_low_, send_high_, recv_low_, recv_high_;
 };

@@ -32,8 +32,8 @@ void gear_correct(Vec3* d0, Vec3& d1, Vec3& d2, Vec3& d3, Vec3& d4, Vec3& d5, co
 
 void Integrator::initialise(ParticleStore& p) const {
   for (std::size_t i = 0; i < p.n_local(); ++i) {
-    p.a[i] = p.force_sums()[i] / p.mass[i];  // in place without Gear's arrays
-    p.dw[i] = p.torque_sums()[i] / p.inertia[i];
+    p.a[i] = p.force_sums()[i] / p.mass_kg(i);  // in place without Gear's arrays
+    p.dw[i] = p.torque_sums()[i] / p.inertia_kg_m2(i);
   }
 }
 
@@ -46,10 +46,10 @@ void Gear5::predict(ParticleStore& p, double dt_s) const {
 
 void Gear5::correct(ParticleStore& p, double dt_s) const {
   for (std::size_t i = 0; i < p.n_local(); ++i) {
-    gear_correct(&p.x[i], p.v[i], p.a[i], p.x3[i], p.x4[i], p.x5[i], p.force[i] / p.mass[i], c0_,
+    gear_correct(&p.x[i], p.v[i], p.a[i], p.x3[i], p.x4[i], p.x5[i], p.force[i] / p.mass_kg(i), c0_,
                  dt_s);
-    gear_correct(nullptr, p.w[i], p.dw[i], p.w3[i], p.w4[i], p.w5[i], p.torque[i] / p.inertia[i],
-                 c0_, dt_s);
+    gear_correct(nullptr, p.w[i], p.dw[i], p.w3[i], p.w4[i], p.w5[i],
+                 p.torque[i] / p.inertia_kg_m2(i), c0_, dt_s);
   }
 }
 
@@ -69,9 +69,9 @@ void VelocityVerlet::correct(ParticleStore& p, double dt_s) const {
   const std::vector<Vec3>& torque = p.torque_sums();
   for (std::size_t i = 0; i < p.n_local(); ++i) {
     // One division a quantity, not one a component.
-    p.a[i] = force[i] * (1.0 / p.mass[i]);
+    p.a[i] = force[i] * (1.0 / p.mass_kg(i));
     p.v[i] += half_dt * p.a[i];
-    p.dw[i] = torque[i] * (1.0 / p.inertia[i]);
+    p.dw[i] = torque[i] * (1.0 / p.inertia_kg_m2(i));
     p.w[i] += half_dt * p.dw[i];
   }
 }

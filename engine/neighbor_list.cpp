@@ -84,9 +84,20 @@ void sort_canonically(PairVector& pairs, const ParticleStore& p) {
 }  // namespace
 
 std::int32_t NeighborList::new_spring() {
+  const auto width = static_cast<std::ptrdiff_t>(width_);
+  if (!free_slots_.empty()) {
+    const std::int32_t slot = free_slots_.back();
+    free_slots_.pop_back();
+    const auto first = springs_.begin() + static_cast<std::ptrdiff_t>(first_of(slot));
+    std::fill(first, first + width, Vec3::Zero());
+    return slot;
+  }
   const std::size_t slots = springs_.size() / static_cast<std::size_t>(width_);
   if (slots >= static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max()))
     throw std::length_error("NeighborList: more than 2^31 springs on one rank");
+  // Past the room adopt_springs left, by an eighth: doubling would hold twice the springs.
+  if (springs_.size() == springs_.capacity())
+    springs_.reserve(springs_.size() + springs_.size() / 8 + 64 * static_cast<std::size_t>(width_));
   springs_.resize(springs_.size() + static_cast<std::size_t>(width_), Vec3::Zero());
   return static_cast<std::int32_t>(slots);
 }
@@ -101,6 +112,11 @@ void NeighborList::build(ParticleStore& p, CellGrid& grid, const WallIndex& wall
     throw std::logic_error("NeighborList::build: a canonical order needs the store's order keys");
   n_local_ = p.n_local();
   if (built_) begun_ = springs_.size() - std::min(springs_.size(), slots_at_build_);
+  // The last build's positions are not needed again: not held through this build's peak.
+  std::vector<Eigen::Vector3f>().swap(x_at_build_);
+  ghost_entries_ = 0;
+  for (std::size_t i = n_local_; i < p.size(); ++i)
+    ghost_entries_ += static_cast<std::size_t>(p.history.count(i));
   adopt_springs(p.history);
   grid.bin(p.x);
   build_pairs(p, grid, canonical);
@@ -177,19 +193,19 @@ void NeighborList::order_slots_as_list() {
   for (WallCandidate& c : wall_candidates_) renumber(c.slot);
   move_slots(springs_, dest, width);
   springs_.resize(static_cast<std::size_t>(next) * width);  // the rest: springs no pair holds
+  free_slots_.clear();
 }
 
 void NeighborList::adopt_springs(ContactHistory& h) {
-  // Room for as many contacts beginning before the next build as began since the last one (and
-  // a quarter more), so that the slots do not double in mid-run. (At the first build, or
-  // after a quiet spell, an eighth of the springs.) The stale slots of ended contacts go at
-  // hand_history_back().
+  // Room for as many slots as were added since the last build (and a quarter more), so that
+  // they do not grow in mid-run; ended contacts' slots are reused, so few are (at the first
+  // build, or after a quiet spell, a thirty-second of the springs).
   const auto width = static_cast<std::size_t>(width_);
   const std::size_t held = h.entries() * width;  // in Vec3s, as springs_
   springs_ = h.release_springs();
   if (springs_.size() / width >= static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max()))
     throw std::length_error("NeighborList: more than 2^31 springs on one rank");
-  const std::size_t want = springs_.size() + std::max(begun_ + begun_ / 4, held / 8) + 64 * width;
+  const std::size_t want = springs_.size() + std::max(begun_ + begun_ / 4, held / 32) + 64 * width;
   if (springs_.capacity() < want) {
     std::vector<Vec3> larger;
     larger.reserve(want);
@@ -231,8 +247,7 @@ NeighborList::HistoryLayout NeighborList::history_layout(const ParticleStore& p)
   std::vector<std::uint32_t> start(p.size() + 1, 0);
   for (std::size_t i = 0; i < p.size(); ++i) start[i + 1] = start[i] + h.counts[i];
   const std::size_t total = start.back();
-  // Room for the histories that migrants and ghosts bring before the next build.
-  h.partners.reserve(total + total / 4 + 64);
+  h.partners.reserve(history_room(total));
   h.partners.resize(total);
   h.slot_of_entry.resize(total);
   std::vector<std::uint32_t> next(start.begin(), start.end() - 1);
@@ -285,8 +300,19 @@ void NeighborList::hand_history_back(ParticleStore& p) {
   move_slots(springs_, dest, width);
   sample_memory_peak();  // the other moment of the peak: the slots and the new partners
   springs_.resize(h.partners.size() * width);
+  // The springs' storage goes to the histories and comes back at the next build: the room it
+  // keeps is what they need until then, not what it once had (a checkpoint's read leaves a
+  // quarter). Copied now, while the pairs are freed, the copy does not raise the peak.
+  const std::size_t room = h.partners.capacity() * width;
+  if (springs_.capacity() > room + room / 16) {
+    std::vector<Vec3> fitted;
+    fitted.reserve(room);
+    fitted.assign(springs_.begin(), springs_.end());
+    springs_.swap(fitted);
+  }
   p.history.assign(h.counts, std::move(h.partners), std::move(springs_));
   springs_ = {};
+  std::vector<std::int32_t>().swap(free_slots_);
   built_ = false;
 }
 
@@ -300,7 +326,8 @@ double NeighborList::max_displacement2_m2(const ParticleStore& p) const {
 std::size_t NeighborList::memory_bytes() const {
   return pairs_.capacity() * sizeof(NeighborPair) + wall_begin_.capacity() * sizeof(std::uint32_t) +
          wall_candidates_.capacity() * sizeof(WallCandidate) + springs_.capacity() * sizeof(Vec3) +
-         x_at_build_.capacity() * sizeof(Eigen::Vector3f);
+         x_at_build_.capacity() * sizeof(Eigen::Vector3f) +
+         free_slots_.capacity() * sizeof(std::int32_t);
 }
 
 }  // namespace grainflow

@@ -89,8 +89,11 @@ class NeighborList {
   /// The rolling spring of a slot (only with history width 2).
   Vec3& rolling_spring(std::int32_t slot) { return springs_[first_of(slot) + 1]; }
   int history_width() const { return width_; }
-  /// A new zero spring's slot (for a contact that began since the build).
+  /// A new zero spring's slot (for a contact that began since the build): one an ended contact
+  /// gave back if there is one, so that the slots stay as many as the contacts at once.
   std::int32_t new_spring();
+  /// Gives back the slot of a contact that ended (its pair or wall candidate holds it no more).
+  void release_spring(std::int32_t slot) { free_slots_.push_back(slot); }
 
   /// Heap bytes held (capacity).
   std::size_t memory_bytes() const;
@@ -114,6 +117,12 @@ class NeighborList {
     std::vector<std::int32_t> slot_of_entry;
   };
   HistoryLayout history_layout(const ParticleStore& p) const;
+  /// Entries the histories need room for when they hold `local_entries` of the locals: the
+  /// ghosts' of the last build, which come back with the next ghost build, and a thirty-second
+  /// for migrants and new contacts.
+  std::size_t history_room(std::size_t local_entries) const {
+    return local_entries + ghost_entries_ + local_entries / 32 + 64;
+  }
   void adopt_springs(ContactHistory& h);
   void order_slots_as_list();
 
@@ -126,9 +135,11 @@ class NeighborList {
   std::size_t local_only_pairs_ = 0;       // pairs_[0, local_only_pairs_) are ListPart::kLocalOnly
   std::vector<std::uint32_t> wall_begin_;  // n_local + 1 offsets into wall_candidates_
   std::vector<WallCandidate> wall_candidates_;
-  std::vector<Vec3> springs_;  // width_ per slot; ended contacts' are stale until the next build
-  std::size_t slots_at_build_ = 0;           // springs_.size() after the build
-  std::size_t begun_ = 0;                    // slots of contacts begun between the last two builds
+  std::vector<Vec3> springs_;             // width_ per slot
+  std::vector<std::int32_t> free_slots_;  // slots of contacts that ended since the build
+  std::size_t ghost_entries_ = 0;         // the ghosts' history entries at the last build
+  std::size_t slots_at_build_ = 0;        // springs_.size() after the build
+  std::size_t begun_ = 0;  // slots added between the last two builds (ended ones are reused)
   std::vector<Eigen::Vector3f> x_at_build_;  // locals' positions at the build, rounded
   // Pairs of two locals and pairs with a ghost at the last build, for sizing the next.
   std::pair<std::size_t, std::size_t> pairs_at_last_build_{0, 0};

@@ -35,8 +35,6 @@ struct ParticleField {
 inline constexpr std::tuple kParticleFields{
     ParticleField<std::uint64_t>{"id", &ParticleStore::id, kMigrate | kGhostBuild | kCheckpoint},
     ParticleField<double>{"radius", &ParticleStore::radius, kMigrate | kGhostBuild | kCheckpoint},
-    ParticleField<double>{"mass", &ParticleStore::mass, kMigrate | kGhostBuild | kCheckpoint},
-    ParticleField<double>{"inertia", &ParticleStore::inertia, kMigrate | kGhostBuild | kCheckpoint},
     ParticleField<std::int32_t>{"layer", &ParticleStore::layer,
                                 kMigrate | kGhostBuild | kCheckpoint},
     ParticleField<Vec3>{"x", &ParticleStore::x,

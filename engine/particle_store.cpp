@@ -1,6 +1,7 @@
 #include "engine/particle_store.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <numbers>
 #include <stdexcept>
 #include <type_traits>
@@ -27,27 +28,37 @@ void compact(std::vector<T>& field, std::size_t first, const Runs& runs) {
   }
 }
 
-// The permuted copy keeps the array's capacity: an exact fit would be outgrown by the ghosts
-// right after a re-sort, reallocating every array. (Permuting in place, cycle by cycle, saves
-// the copy's 24 B a particle, but made the next steps' pair loop 10 % slower at 100k spheres.)
+// The permuted copy has room for `rows`. (Permuting in place, cycle by cycle, saves the copy's
+// 24 B a particle, but made the next steps' pair loop 10 % slower at 100k spheres.)
 template <class T>
-void permute(std::vector<T>& field, std::span<const std::size_t> order) {
+void permute(std::vector<T>& field, std::span<const std::size_t> order, std::size_t rows) {
   std::vector<T> sorted;
-  sorted.reserve(field.capacity());
+  sorted.reserve(rows);
   for (std::size_t k = 0; k < order.size(); ++k) sorted.push_back(field[order[k]]);
   field.swap(sorted);
 }
+
+// A thirty-second spare covers a list build's few migrants and the ghosts' drift between
+// builds; an eighth held 20 B a particle for nothing.
+std::size_t with_spare(std::size_t rows) {
+  return rows + rows / 32 + 16;
+}
+
+// The arrays of the fields a ghost carries hold the locals and the ghosts; the others (the
+// integrator's state, the force sums, the contact counts) the locals only.
+bool held_for_ghosts(unsigned field_use) {
+  return (field_use & kGhostBuild) != 0;
+}
 }  // namespace
 
-void ParticleStore::resize(std::size_t n) {
-  // Ghosts appended after a re-sort (which leaves every array exactly full) would otherwise
-  // double every array's capacity. A thirty-second spare covers a list build's few migrants
-  // and the ghosts' drift between builds; an eighth held 20 B a particle for nothing.
-  if (n > id.capacity()) reserve(n + n / 32 + 16);
+void ParticleStore::resize(std::size_t n_local, std::size_t n_total) {
   for_each_stored(*this, kAllFields, [&](const auto& field, auto& array) {
+    const std::size_t n = held_for_ghosts(field.use) ? n_total : n_local;
+    if (n > array.capacity()) array.reserve(with_spare(n));
     array.resize(n, zero_value<typename std::decay_t<decltype(field)>::value_type>());
   });
-  history.resize(n);
+  history.resize(n_total);
+  n_local_ = n_local;
 }
 
 void ParticleStore::reserve(std::size_t n) {
@@ -77,7 +88,8 @@ void ParticleStore::set_optional(unsigned field_use, bool on) {
     if (!field.carried_by(field_use)) return;
     auto& array = this->*(field.member);
     if (on) {
-      array.assign(size(), zero_value<typename std::decay_t<decltype(field)>::value_type>());
+      array.assign(held_for_ghosts(field.use) ? size() : n_local_,
+                   zero_value<typename std::decay_t<decltype(field)>::value_type>());
     } else {
       array.clear();
       array.shrink_to_fit();
@@ -96,23 +108,29 @@ std::size_t ParticleStore::memory_bytes() const {
 void ParticleStore::add_local(const ParticleSpec& spec) {
   // Ghosts sit after the locals: appending a local would silently turn a ghost into one.
   if (n_ghost() != 0) throw std::logic_error("ParticleStore::add_local with ghosts present");
+  set_density_kg_m3(spec.density_kg_m3);  // one for all: mass and inertia follow from r
   const std::size_t i = size();
-  resize(i + 1);
+  resize(i + 1, i + 1);
   id[i] = spec.id;
   radius[i] = spec.radius_m;
-  mass[i] = spec.density_kg_m3 * 4.0 / 3.0 * std::numbers::pi * spec.radius_m * spec.radius_m *
-            spec.radius_m;
-  inertia[i] = 0.4 * mass[i] * spec.radius_m * spec.radius_m;
   layer[i] = spec.layer;
   x[i] = spec.position;
   v[i] = spec.velocity;
   w[i] = spec.angular_velocity;
   contacts[i] = 0;
-  n_local_ = i + 1;
+}
+
+void ParticleStore::set_density_kg_m3(double density_kg_m3) {
+  if (!std::isnan(density_kg_m3_) && density_kg_m3 != density_kg_m3_)
+    throw std::logic_error("ParticleStore: the store's particles already have another density");
+  density_kg_m3_ = density_kg_m3;
+  // As the masses were computed before they were derived: rho * 4 / 3 * pi * r * r * r.
+  mass_per_cubed_radius_ = density_kg_m3 * 4.0 / 3.0 * std::numbers::pi;
 }
 
 void ParticleStore::clear_ghosts() {
-  resize(n_local_);
+  ghosts_at_last_clear_ = n_ghost();
+  resize(n_local_, n_local_);
 }
 
 void ParticleStore::remove_locals(std::span<const std::uint8_t> keep) {
@@ -135,21 +153,19 @@ void ParticleStore::remove_locals(std::span<const std::uint8_t> keep) {
   history.remove(keep);
   std::size_t k = first;
   for (const auto& [begin, end] : runs) k += end - begin;
-  n_local_ = k;
-  resize(k);
+  resize(k, k);
 }
 
 std::size_t ParticleStore::append_locals(std::size_t n) {
   if (n_ghost() != 0) throw std::logic_error("ParticleStore::append_locals with ghosts present");
   const std::size_t first = size();
-  resize(first + n);
-  n_local_ = first + n;
+  resize(first + n, first + n);
   return first;
 }
 
 std::size_t ParticleStore::append_ghosts(std::size_t n) {
   const std::size_t first = size();
-  resize(first + n);
+  resize(n_local_, first + n);
   return first;
 }
 
@@ -157,14 +173,20 @@ void ParticleStore::permute_locals(std::span<const std::size_t> order) {
   if (order.size() != n_local_ || n_ghost() != 0)
     throw std::logic_error(
         "ParticleStore::permute_locals needs a permutation of the locals and no ghosts");
-  for_each_stored(*this, kAllFields, [&](const auto&, auto& array) { permute(array, order); });
+  // Room for the locals and as many ghosts as the last build had, with the usual spare: the
+  // ghosts appended right after must not reallocate every array, and the capacity that moved
+  // planes left behind is not carried on.
+  const std::size_t rows = with_spare(n_local_ + ghosts_at_last_clear_);
+  for_each_stored(*this, kAllFields, [&](const auto& field, auto& array) {
+    permute(array, order, held_for_ghosts(field.use) ? rows : with_spare(n_local_));
+  });
   history.permute(order);
 }
 
 double ParticleStore::kinetic_energy_j() const {
   double e = 0;
   for (std::size_t i = 0; i < n_local_; ++i)
-    e += 0.5 * (mass[i] * v[i].squaredNorm() + inertia[i] * w[i].squaredNorm());
+    e += 0.5 * (mass_kg(i) * v[i].squaredNorm() + inertia_kg_m2(i) * w[i].squaredNorm());
   return e;
 }
 

@@ -2,6 +2,7 @@
 // Structure-of-arrays store of the particles a rank holds: locals first, then ghosts.
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <span>
 #include <vector>
 
@@ -10,7 +11,8 @@
 
 namespace grainflow {
 
-/// What defines a new particle; the store derives mass and moment of inertia.
+/// What defines a new particle; the store derives mass and moment of inertia from the radius
+/// and the density.
 struct ParticleSpec {
   std::uint64_t id = 0;
   double radius_m = 0;
@@ -21,15 +23,23 @@ struct ParticleSpec {
   std::int32_t layer = 0;
 };
 
+/// Mass of a sphere of radius r_m, kg, given rho (4/3) pi (ParticleStore::mass_per_cubed_radius):
+/// the same operations in the same order as the stored masses of checkpoint versions 1-3 had
+/// (rho * 4 / 3 * pi * r * r * r), so that it is the same value to the bit.
+inline double sphere_mass_kg(double mass_per_cubed_radius, double r_m) {
+  return mass_per_cubed_radius * r_m * r_m * r_m;
+}
+
 /// Per-particle arrays. Positions carry their time derivatives up to the 5th (Gear's
 /// six-value form, unscaled); angular velocity carries its derivatives up to the 4th.
-/// Indices [0, n_local) are owned, [n_local, size()) are ghosts copied from neighbours.
+/// Indices [0, n_local) are owned, [n_local, size()) are ghosts copied from neighbours. Only
+/// the arrays of the fields a ghost carries (kGhostBuild: id, radius, layer, x, v, w, and the
+/// order key) have ghost rows; the others (a, dw, Gear's derivatives, force, torque, contacts)
+/// hold n_local.
 class ParticleStore {
  public:
   std::vector<std::uint64_t> id;
-  std::vector<double> radius;   ///< m
-  std::vector<double> mass;     ///< kg
-  std::vector<double> inertia;  ///< kg m^2, solid sphere 2/5 m R^2
+  std::vector<double> radius;  ///< m
   std::vector<std::int32_t> layer;
 
   std::vector<Vec3> x;   ///< position, m
@@ -52,6 +62,22 @@ class ParticleStore {
   std::vector<std::uint32_t> order_key;
 
   ContactHistory history;  ///< tangential springs, held by the owning particle of each pair
+
+  /// The spheres' density, kg/m^3: one for all of them (the case's particle material), so that
+  /// mass and moment of inertia follow from the radius and take no bytes a particle. NaN until
+  /// set by set_density_kg_m3 or the first add_local.
+  double density_kg_m3() const { return density_kg_m3_; }
+  /// Sets the density; throws std::logic_error if the store already has another.
+  void set_density_kg_m3(double density_kg_m3);
+  /// rho (4/3) pi, kg/m^3: a sphere's mass over its cubed radius.
+  double mass_per_cubed_radius() const { return mass_per_cubed_radius_; }
+  /// Mass of particle i, kg.
+  double mass_kg(std::size_t i) const { return sphere_mass_kg(mass_per_cubed_radius_, radius[i]); }
+  /// Moment of inertia of particle i, kg m^2: a solid sphere's 2/5 m r^2.
+  double inertia_kg_m2(std::size_t i) const {
+    const double r = radius[i];
+    return 0.4 * mass_kg(i) * r * r;
+  }
 
   std::size_t size() const { return id.size(); }
   std::size_t n_local() const { return n_local_; }
@@ -87,9 +113,9 @@ class ParticleStore {
   std::vector<Vec3>& force_sums() { return gear_ ? force : a; }
   std::vector<Vec3>& torque_sums() { return gear_ ? torque : dw; }
   /// Force on local i from the last completed step, N (m a under velocity Verlet).
-  Vec3 force_n(std::size_t i) const { return gear_ ? force[i] : mass[i] * a[i]; }
+  Vec3 force_n(std::size_t i) const { return gear_ ? force[i] : mass_kg(i) * a[i]; }
   /// Torque on local i from the last completed step, N m (I dw under velocity Verlet).
-  Vec3 torque_nm(std::size_t i) const { return gear_ ? torque[i] : inertia[i] * dw[i]; }
+  Vec3 torque_nm(std::size_t i) const { return gear_ ? torque[i] : inertia_kg_m2(i) * dw[i]; }
   void set_gear_derivatives(bool on);
   /// Whether order_key is stored (reproducible mode); off by default.
   bool holds_order_keys() const { return order_keys_; }
@@ -102,11 +128,15 @@ class ParticleStore {
   std::size_t memory_bytes() const;
 
  private:
-  void resize(std::size_t n);
+  /// n_total rows in the arrays ghosts carry (kGhostBuild), n_local in the others.
+  void resize(std::size_t n_local, std::size_t n_total);
   std::size_t n_local_ = 0;
   void set_optional(unsigned field_use, bool on);
   bool gear_ = true;
   bool order_keys_ = false;
+  std::size_t ghosts_at_last_clear_ = 0;  // for the room a re-sort leaves
+  double density_kg_m3_ = std::numeric_limits<double>::quiet_NaN();
+  double mass_per_cubed_radius_ = std::numeric_limits<double>::quiet_NaN();  // rho (4/3) pi
 };
 
 }  // namespace grainflow

@@ -126,6 +126,8 @@ Simulation::Simulation(const CaseConfig& config, ParticleStore locals, std::int6
       restarted_(restarted) {
   if (store_.n_ghost() != 0) throw std::logic_error("Simulation: initial particles with ghosts");
   store_.set_gear_derivatives(config.integrator == IntegratorKind::kGear5);
+  // A rank that starts empty takes in migrants: their masses follow from the density.
+  store_.set_density_kg_m3(config.particle_material.density_kg_m3);
   store_.history.set_width(history_width(config.contacts));
   // The whole domain must fit the grid's cell indices, whatever part of it a box covers later.
   make_grid(config, config.domain_min, config.domain_max, cell_size_m_);

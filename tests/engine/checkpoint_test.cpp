@@ -119,8 +119,6 @@ ParticleStore random_store(int rank, int ranks, std::uint64_t seed, const Layout
   for (std::size_t i = 0; i < n; ++i) {
     s.id[i] = rng();
     s.radius[i] = 1.0e-3 + 1.0e-4 * unit(rng);
-    s.mass[i] = 1.0e-5 * (1.5 + unit(rng));
-    s.inertia[i] = 4.0e-12 * (1.5 + unit(rng));
     s.layer[i] = static_cast<std::int32_t>(static_cast<std::uint32_t>(rng()));
     s.x[i] = vec(0.1);
     s.v[i] = vec(1.0);
@@ -199,8 +197,6 @@ std::string difference(const ParticleStore& a, std::size_t i, const ParticleStor
   };
   field("id", a.id, b.id);
   field("radius", a.radius, b.radius);
-  field("mass", a.mass, b.mass);
-  field("inertia", a.inertia, b.inertia);
   field("layer", a.layer, b.layer);
   field("x", a.x, b.x);
   field("v", a.v, b.v);
@@ -559,8 +555,6 @@ TEST(Checkpoint, RefusesAFlippedBitInAnyDataset) {
   };
   check("id", flip_in_value(good, dir / "id.h5", s.id[3]));
   check("radius", flip_in_value(good, dir / "radius.h5", s.radius[3]));
-  check("mass", flip_in_value(good, dir / "mass.h5", s.mass[4]));
-  check("inertia", flip_in_value(good, dir / "inertia.h5", s.inertia[5]));
   check("layer", flip_in_value(good, dir / "layer.h5", s.layer[6]));
   check("x", flip_in_value(good, dir / "x.h5", s.x[7].y()));
   check("a", flip_in_value(good, dir / "a.h5", s.a[8].z()));
@@ -590,20 +584,21 @@ TEST(Checkpoint, RefusesAnotherVersion) {
   TempDir dir;
   const fs::path good = dir / "good.h5";
   write_random(good, 11, Layout{});
-  edit_copy(good, dir / "v4.h5", [](hid_t f) {
+  edit_copy(good, dir / "v5.h5", [](hid_t f) {
     const hid_t a = H5Aopen(f, "version", H5P_DEFAULT);
     ASSERT_GE(a, 0);
-    const int version = 4;
+    const int version = 5;
     ASSERT_GE(H5Awrite(a, H5T_NATIVE_INT, &version), 0);
     H5Aclose(a);
   });
-  expect_refused(dir / "v4.h5", "checkpoint version 4, this grainflow reads versions 1 to 3");
+  expect_refused(dir / "v5.h5", "checkpoint version 5, this grainflow reads versions 1 to 4");
 }
 
-// A file of format version 1, written before checkpoints recorded the contact model, still
-// restarts: as the tangential "history" model with the wall pair at the mean of the materials,
-// which is what the engine then ran, without rolling resistance; its own case is compatible,
-// another tangential model or rolling resistance is refused.
+// A file of format version 1, written before checkpoints recorded the contact model and while
+// they stored mass and inertia (its checksum covers them: read back only if the derived ones
+// are the stored ones to the bit), still restarts: as the tangential "history" model with the wall
+// pair at the mean of the materials, which is what the engine then ran, without rolling resistance;
+// its own case is compatible, another tangential model or rolling resistance is refused.
 TEST(Checkpoint, ReadsVersion1AsHistoryWithTheMeanWallPair) {
   const fs::path file = fs::path(GRAINFLOW_TEST_DATA) / "checkpoints" / "version1.h5";
   ParticleStore s;
@@ -615,12 +610,12 @@ TEST(Checkpoint, ReadsVersion1AsHistoryWithTheMeanWallPair) {
   EXPECT_DOUBLE_EQ(meta.parameters.wall_pair_friction, 0.4);
   EXPECT_EQ(meta.parameters.rolling, RollingModel::kNone);
   EXPECT_EQ(s.history.width(), 1);
+  EXPECT_EQ(s.density_kg_m3(), meta.parameters.particle_material.density_kg_m3);
   std::int64_t n = static_cast<std::int64_t>(s.n_local());
   MPI_Allreduce(MPI_IN_PLACE, &n, 1, MPI_INT64_T, MPI_SUM, MPI_COMM_WORLD);
   EXPECT_EQ(n, 60);
   for (std::size_t i = 0; i < s.n_local(); ++i) {
     EXPECT_TRUE(s.x[i].allFinite() && s.x[i].z() > 0 && s.x[i].z() < 0.11) << s.id[i];
-    EXPECT_DOUBLE_EQ(s.inertia[i], 0.4 * s.mass[i] * s.radius[i] * s.radius[i]);
   }
   CaseConfig config =
       read_case_file(fs::path(GRAINFLOW_TEST_DATA) / "checkpoints" / "version1_case.toml");
@@ -637,10 +632,10 @@ TEST(Checkpoint, RefusesInconsistentDatasets) {
   TempDir dir;
   const fs::path good = dir / "good.h5";
   write_random(good, 12, Layout{});
-  edit_copy(good, dir / "short_mass.h5", [](hid_t f) {
-    replace_dataset(f, "particles/mass", H5T_IEEE_F64LE, rows_of(f, "particles/id") - 1, 1);
+  edit_copy(good, dir / "short_radius.h5", [](hid_t f) {
+    replace_dataset(f, "particles/radius", H5T_IEEE_F64LE, rows_of(f, "particles/id") - 1, 1);
   });
-  expect_refused(dir / "short_mass.h5", "particles/mass has shape");
+  expect_refused(dir / "short_radius.h5", "particles/radius has shape");
   edit_copy(good, dir / "long_x.h5", [](hid_t f) {
     replace_dataset(f, "particles/x", H5T_IEEE_F64LE, rows_of(f, "particles/id") + 1, 3);
   });

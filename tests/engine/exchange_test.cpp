@@ -21,6 +21,7 @@
 #include "engine/cell_grid.hpp"
 #include "engine/contact_history.hpp"
 #include "engine/decomposition.hpp"
+#include "engine/particle_fields.hpp"
 #include "engine/particle_store.hpp"
 #include "support/mpi_checks.hpp"
 
@@ -108,7 +109,7 @@ ParticleStore make_set(const Decomposition& d, std::uint64_t seed, double z_max 
     ParticleSpec spec;
     spec.id = k + 1;
     spec.radius_m = kRadiusMin + (kRadiusMax - kRadiusMin) * unit(rng);
-    spec.density_kg_m3 = 2500.0 * (1.0 + 0.1 * unit(rng));
+    spec.density_kg_m3 = 2500.0;  // one a store: mass and inertia follow from the radius
     for (int a = 0; a < 3; ++a) spec.position[a] = kLo[a] + (hi[a] - kLo[a]) * unit(rng);
     if (k % 8 == 0) {
       const int a = static_cast<int>(rng() % 3);
@@ -154,8 +155,6 @@ void copy_local(const ParticleStore& from, std::size_t j, ParticleStore& to) {
   const std::size_t i = to.append_locals(1);
   to.id[i] = from.id[j];
   to.radius[i] = from.radius[j];
-  to.mass[i] = from.mass[j];
-  to.inertia[i] = from.inertia[j];
   to.layer[i] = from.layer[j];
   to.contacts[i] = from.contacts[j];
   for (auto f : {&ParticleStore::x, &ParticleStore::v, &ParticleStore::a, &ParticleStore::x3,
@@ -170,6 +169,7 @@ void copy_local(const ParticleStore& from, std::size_t j, ParticleStore& to) {
 template <class Select>
 ParticleStore subset(const ParticleStore& all, Select select) {
   ParticleStore s;
+  s.set_density_kg_m3(all.density_kg_m3());  // as the engine's, also where none start
   for (std::size_t j = 0; j < all.size(); ++j)
     if (select(j)) copy_local(all, j, s);
   return s;
@@ -180,8 +180,7 @@ ParticleStore subset(const ParticleStore& all, Select select) {
 std::string local_mismatch(const ParticleStore& s, std::size_t i, const ParticleStore& ref,
                            std::size_t j) {
   const std::string who = "particle " + std::to_string(ref.id[j]) + ": ";
-  if (s.radius[i] != ref.radius[j] || s.mass[i] != ref.mass[j] || s.inertia[i] != ref.inertia[j])
-    return who + "radius, mass or inertia";
+  if (s.radius[i] != ref.radius[j]) return who + "radius";
   if (s.layer[i] != ref.layer[j] || s.contacts[i] != ref.contacts[j])
     return who + "layer or contacts";
   const std::array<std::pair<const char*, std::vector<Vec3> ParticleStore::*>, 11> fields = {
@@ -206,19 +205,20 @@ std::string local_mismatch(const ParticleStore& s, std::size_t i, const Particle
   return {};
 }
 
-/// Same for ghost i of s: the ghost fields arrive, the history without walls, the rest is zero.
+/// Same for ghost i of s: the ghost fields arrive, the history without walls, nothing else.
 std::string ghost_mismatch(const ParticleStore& s, std::size_t i, const ParticleStore& ref,
                            std::size_t j) {
   const std::string who = "ghost " + std::to_string(ref.id[j]) + ": ";
-  if (s.radius[i] != ref.radius[j] || s.mass[i] != ref.mass[j] || s.inertia[i] != ref.inertia[j] ||
-      s.layer[i] != ref.layer[j])
-    return who + "radius, mass, inertia or layer";
+  if (s.radius[i] != ref.radius[j] || s.layer[i] != ref.layer[j]) return who + "radius or layer";
   if (s.x[i] != ref.x[j] || s.v[i] != ref.v[j] || s.w[i] != ref.w[j]) return who + "x, v or w";
-  for (auto f : {&ParticleStore::a, &ParticleStore::x3, &ParticleStore::x4, &ParticleStore::x5,
-                 &ParticleStore::dw, &ParticleStore::w3, &ParticleStore::w4, &ParticleStore::w5,
-                 &ParticleStore::force, &ParticleStore::torque})
-    if ((s.*f)[i] != Vec3::Zero()) return who + "a derivative, force or torque is not zero";
-  if (s.contacts[i] != 0) return who + "contacts is not zero";
+  // The fields a ghost does not carry have no ghost rows at all.
+  std::string local_only_with_ghost_rows;
+  for_each_stored(s, kAllFields, [&](const auto& field, const auto& array) {
+    if (!field.carried_by(kGhostBuild) && array.size() != s.n_local())
+      local_only_with_ghost_rows += std::string(" ") + field.name;
+  });
+  if (!local_only_with_ghost_rows.empty())
+    return who + "ghost rows in" + local_only_with_ghost_rows;
   std::vector<std::uint64_t> partners;
   std::vector<Vec3> springs;
   for (int k = 0; k < ref.history.count(j); ++k) {
@@ -246,8 +246,8 @@ Totals local_totals(const ParticleStore& s, std::size_t begin, std::size_t end) 
   for (std::size_t i = begin; i < end; ++i) {
     ++t.count;
     t.id_sum += s.id[i];
-    t.mass += s.mass[i];
-    t.momentum += s.mass[i] * s.v[i];
+    t.mass += s.mass_kg(i);
+    t.momentum += s.mass_kg(i) * s.v[i];
   }
   return t;
 }
@@ -613,7 +613,7 @@ TEST(Exchange, GhostUpdateRefreshesEverySlotFromItsOwner) {
       for (std::size_t i = s.n_local(); i < s.size(); ++i) {
         const std::size_t j = s.id[i] - 1;
         const bool same = s.x[i] == all.x[j] && s.v[i] == all.v[j] && s.w[i] == all.w[j] &&
-                          s.radius[i] == all.radius[j] && s.mass[i] == all.mass[j];
+                          s.radius[i] == all.radius[j];
         checks.expect(same, [&] { return "ghost " + std::to_string(s.id[i]) + " not refreshed"; });
       }
       checks.expect(s.n_ghost() > 0 || ranks == 1,
@@ -683,6 +683,7 @@ TEST(ParticleStore, RemovalKeepsOrderAndReusedSlotsStartEmpty) {
   // Storage the ghosts held is reused: nothing of theirs may show.
   ParticleSpec extra;
   extra.id = 11;
+  extra.density_kg_m3 = 2500;
   s.add_local(extra);
   EXPECT_EQ(s.history.count(10), 0);
   const std::vector<std::uint8_t> keep = {0, 1, 1, 0, 0, 1, 1, 1, 0, 1, 1};

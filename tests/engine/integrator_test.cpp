@@ -68,7 +68,7 @@ double oscillator_error(const Integrator& integrator, const Oscillator& osc, dou
                         Start start) {
   ParticleStore p;
   p.add_local(sphere(1, 1.0e-3, osc.x0, osc.v0));
-  const double m = p.mass[0];
+  const double m = p.mass_kg(0);
   const double k = m * osc.omega * osc.omega, c = 2 * m * osc.zeta * osc.omega;
   const auto set_force = [&] { p.force_sums()[0] = -k * p.x[0] - c * p.v[0]; };
   set_force();
@@ -96,7 +96,7 @@ double rotation_error(const Integrator& integrator, const Vec3& w0, const Vec3& 
                       double lambda, double t_end, int n, Start start) {
   ParticleStore p;
   p.add_local(sphere(1, 1.0e-3, Vec3::Zero(), Vec3::Zero(), w0));
-  const double inertia = p.inertia[0];
+  const double inertia = p.inertia_kg_m2(0);
   const auto set_torque = [&] { p.torque_sums()[0] = inertia * (alpha - lambda * p.w[0]); };
   set_torque();
   integrator.initialise(p);

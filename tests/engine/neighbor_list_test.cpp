@@ -43,7 +43,6 @@ ParticleStore random_store(std::size_t n, std::size_t ghosts, std::uint64_t seed
   for (std::size_t k = 0; k < ghosts; ++k) {
     s.id[g + k] = ids[n - ghosts + k];
     s.radius[g + k] = 1.0e-3;
-    s.mass[g + k] = 1e-5;
     s.x[g + k] = Vec3(u(rng), u(rng), u(rng)) * 0.03;
   }
   return s;
@@ -225,6 +224,42 @@ TEST(NeighborList, SpringsGoIntoSlotsAndBackToTheirOwnersUnchanged) {
   }
   // Ghosts' springs belong to their owners' ranks: none is stored here.
   for (std::size_t i = f.s.n_local(); i < f.s.size(); ++i) EXPECT_EQ(f.s.history.count(i), 0);
+}
+
+// As the force loop does when a contact ends: the pair forgets its slot and gives it back. The
+// next contact to begin gets that slot, zeroed, and the slots do not grow; the ended contact is
+// not handed back to its owner.
+TEST(NeighborList, AnEndedContactsSlotIsReusedZeroed) {
+  Fixture f;
+  const auto pairs = brute_force(f.s, kSkin);
+  ASSERT_FALSE(pairs.empty());
+  // A pair whose owner (the smaller id) is a local.
+  std::size_t owner = f.s.n_local();
+  std::uint64_t partner_id = 0;
+  for (const auto& [a, b] : pairs) {
+    for (std::size_t i = 0; i < f.s.n_local() && owner == f.s.n_local(); ++i)
+      if (f.s.id[i] == a) owner = i;
+    partner_id = b;
+    if (owner < f.s.n_local()) break;
+  }
+  ASSERT_LT(owner, f.s.n_local());
+  const std::vector<std::uint64_t> key = {partner_id};
+  const std::vector<Vec3> spring = {Vec3(1e-6, 2e-6, 3e-6)};
+  f.s.history.set(owner, key, spring);
+  f.list.build(f.s, f.grid, f.index, f.walls, 0.0, false);
+  const auto held = std::find_if(f.list.pairs().begin(), f.list.pairs().end(),
+                                 [](const NeighborPair& p) { return p.slot != kNoSpring; });
+  ASSERT_NE(held, f.list.pairs().end());
+  const std::int32_t slot = held->slot;
+  EXPECT_EQ(f.list.spring(slot), spring[0]);
+  held->slot = kNoSpring;
+  f.list.release_spring(slot);
+  const std::int32_t reused = f.list.new_spring();
+  EXPECT_EQ(reused, slot);
+  EXPECT_EQ(f.list.spring(reused), Vec3::Zero());
+  EXPECT_NE(f.list.new_spring(), slot);
+  f.list.store_history(f.s);
+  EXPECT_EQ(f.s.history.count(owner), 0);
 }
 
 TEST(NeighborList, WallCandidatesAreTheWallsWithinRadiusAndHalfTheSkin) {

@@ -66,7 +66,7 @@ std::vector<std::byte> particle_bytes(const ParticleStore& p, std::size_t i) {
   };
   put(&p.id[i], sizeof p.id[i]);
   put(&p.layer[i], sizeof p.layer[i]);
-  for (const double* f : {&p.radius[i], &p.mass[i], &p.inertia[i]}) put(f, sizeof *f);
+  put(&p.radius[i], sizeof p.radius[i]);
   for (const auto* f : {&p.x, &p.v, &p.a, &p.x3, &p.x4, &p.x5, &p.w, &p.dw, &p.w3, &p.w4, &p.w5})
     put((*f)[i].data(), 3 * sizeof(double));
   // Each entry's springs: the tangential one, then the rolling one if the case has it.

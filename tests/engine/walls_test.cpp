@@ -114,7 +114,7 @@ TEST(SharedEdge, SphereOnTheSeamOfTwoFacesFeelsOneFloor) {
       {"right", {{0, -0.05, 0}, {0.05, -0.05, 0}, {0.05, 0.05, 0}, {0, 0.05, 0}}, {}});
   Simulation sim(c, {sphere(1, r, {0, 0, r})}, MPI_COMM_WORLD);
   sim.run_until(0.05);
-  const double mass = sim.particles().mass[0];
+  const double mass = sim.particles().mass_kg(0);
   const double e_star = combine(m, m).effective_youngs_pa;
   // F = 4/3 E* sqrt(R) d^(3/2) = m g (Hertz).
   const double expected = std::pow(3 * mass * g / (4 * e_star * std::sqrt(r)), 2.0 / 3.0);

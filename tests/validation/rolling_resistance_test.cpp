@@ -236,7 +236,7 @@ PairRun pair_impact(bool rolling, double v_rel, double spin) {
     const ParticleStore& p = sim.particles();
     Vec3 l = Vec3::Zero();
     for (std::size_t i = 0; i < p.n_local(); ++i)
-      l += p.mass[i] * p.x[i].cross(p.v[i]) + p.inertia[i] * p.w[i];
+      l += p.mass_kg(i) * p.x[i].cross(p.v[i]) + p.inertia_kg_m2(i) * p.w[i];
     return l;
   };
   PairRun run;
