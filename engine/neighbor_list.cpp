@@ -29,6 +29,15 @@ void clear_with_room(std::vector<T, A>& v, std::size_t n) {
   v.reserve(n);
 }
 
+// Moves v's elements into storage with room for exactly `capacity` (at least its size).
+template <class T, class A>
+void reallocate(std::vector<T, A>& v, std::size_t capacity) {
+  std::vector<T, A> moved;
+  moved.reserve(capacity);
+  moved.assign(v.begin(), v.end());
+  v.swap(moved);
+}
+
 // The slot of owner's entry for partner: the history's springs are the slots (adopted).
 std::int32_t slot_of(const ContactHistory& h, std::size_t owner, std::uint64_t partner) {
   const std::int64_t e = h.find_entry(owner, partner);
@@ -207,10 +216,7 @@ void NeighborList::adopt_springs(ContactHistory& h) {
     throw std::length_error("NeighborList: more than 2^31 springs on one rank");
   const std::size_t want = springs_.size() + std::max(begun_ + begun_ / 4, held / 32) + 64 * width;
   if (springs_.capacity() < want) {
-    std::vector<Vec3> larger;
-    larger.reserve(want);
-    larger.assign(springs_.begin(), springs_.end());
-    springs_.swap(larger);
+    reallocate(springs_, want);
   }
 }
 
@@ -305,10 +311,7 @@ void NeighborList::hand_history_back(ParticleStore& p) {
   // quarter). Copied now, while the pairs are freed, the copy does not raise the peak.
   const std::size_t room = h.partners.capacity() * width;
   if (springs_.capacity() > room + room / 16) {
-    std::vector<Vec3> fitted;
-    fitted.reserve(room);
-    fitted.assign(springs_.begin(), springs_.end());
-    springs_.swap(fitted);
+    reallocate(springs_, room);
   }
   p.history.assign(h.counts, std::move(h.partners), std::move(springs_));
   springs_ = {};
