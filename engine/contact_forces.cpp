@@ -164,8 +164,10 @@ struct ChunkContacts {
 };
 
 // Finds the pairs whose spheres overlap; the others forget their spring, and a spring so
-// forgotten (a contact that ended) is noted for the list to reuse. Branch-free: about a third of
-// the list touches, in no pattern a branch predictor could learn.
+// forgotten (a contact that ended) is noted for the list to reuse. Whether a pair touches is
+// branch-free: about a third of the list touches, in no pattern a branch predictor could learn.
+// That a contact ends is a branch: it happens once in a contact's life, so it is almost never
+// taken, and costs less than a store and an add on every pair.
 void find_touching(const Vec3* x, const double* radius, std::span<NeighborPair> pairs,
                    ChunkContacts& out) {
   std::size_t n = 0, n_ended = 0;
@@ -175,8 +177,8 @@ void find_touching(const Vec3* x, const double* radius, std::span<NeighborPair> 
     const bool touches = (x[pair.i] - x[pair.j]).squaredNorm() < r_sum * r_sum;
     out.touching[n] = static_cast<std::uint16_t>(k);
     n += touches ? 1 : 0;
-    out.ended[n_ended] = pair.slot;
-    n_ended += static_cast<std::size_t>(!touches & (pair.slot != kNoSpring));
+    if (!touches & (pair.slot != kNoSpring)) [[unlikely]]
+      out.ended[n_ended++] = pair.slot;
     // slot | -1 is kNoSpring: a store on every pair, not a branch (as GCC makes of ?:).
     pair.slot |= static_cast<std::int32_t>(touches) - 1;
   }
