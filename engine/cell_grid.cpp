@@ -4,6 +4,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "engine/vector_growth.hpp"
+
 namespace grainflow {
 
 CellGrid::CellGrid(const Vec3& lo, const Vec3& hi, double min_cell_size_m) : lo_(lo) {
@@ -41,8 +43,8 @@ void CellGrid::bin(std::span<const Vec3> x) {
   for (const std::uint32_t c : occupied_) cell_run_[c] = 0;
   occupied_.clear();
   run_start_.assign(1, 0);
-  cell_of_.resize(n);
-  sorted_.resize(n);
+  resize_with_spare(cell_of_, n, 0);
+  resize_with_spare(sorted_, n, 0);
   // Counts first (run_start_[r] counts run r - 1 until the prefix sum below).
   for (std::size_t i = 0; i < n; ++i) {
     const auto c = static_cast<std::uint32_t>(cell_index(x[i]));

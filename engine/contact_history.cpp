@@ -8,6 +8,7 @@
 #include <utility>
 
 #include "engine/errors.hpp"
+#include "engine/vector_growth.hpp"
 
 namespace grainflow {
 
@@ -26,8 +27,8 @@ void ContactHistory::set_width(int width) {
 
 void ContactHistory::resize(std::size_t n) {
   for (std::size_t i = n; i < count_.size(); ++i) live_ -= count_[i];
-  start_.resize(n, 0);
-  count_.resize(n, 0);
+  resize_with_spare(start_, n, 0);
+  resize_with_spare(count_, n, 0);
 }
 
 const Vec3* ContactHistory::find(std::size_t i, std::uint64_t partner) const {

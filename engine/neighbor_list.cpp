@@ -8,6 +8,7 @@
 
 #include "engine/canonical_order.hpp"
 #include "engine/memory_usage.hpp"
+#include "engine/vector_growth.hpp"
 
 namespace grainflow {
 
@@ -224,7 +225,7 @@ void NeighborList::build_walls(const ParticleStore& p, const CellGrid& grid,
                                const WallIndex& wall_index, const std::vector<PolygonWall>& walls,
                                double t_s) {
   // Walls only ever vanish, so one absent now stays absent until the next build.
-  wall_begin_.resize(n_local_ + 1);
+  resize_with_spare(wall_begin_, n_local_ + 1, 0);
   wall_candidates_.clear();
   for (std::size_t i = 0; i < n_local_; ++i) {
     wall_begin_[i] = static_cast<std::uint32_t>(wall_candidates_.size());

@@ -8,6 +8,7 @@
 #include <utility>
 
 #include "engine/particle_fields.hpp"
+#include "engine/vector_growth.hpp"
 
 namespace grainflow {
 
@@ -38,12 +39,6 @@ void permute(std::vector<T>& field, std::span<const std::size_t> order, std::siz
   field.swap(sorted);
 }
 
-// A thirty-second spare covers a list build's few migrants and the ghosts' drift between
-// builds; an eighth held 20 B a particle for nothing.
-std::size_t with_spare(std::size_t rows) {
-  return rows + rows / 32 + 16;
-}
-
 // The arrays of the fields a ghost carries hold the locals and the ghosts; the others (the
 // integrator's state, the force sums, the contact counts) the locals only.
 bool held_for_ghosts(unsigned field_use) {
@@ -54,8 +49,7 @@ bool held_for_ghosts(unsigned field_use) {
 void ParticleStore::resize(std::size_t n_local, std::size_t n_total) {
   for_each_stored(*this, kAllFields, [&](const auto& field, auto& array) {
     const std::size_t n = held_for_ghosts(field.use) ? n_total : n_local;
-    if (n > array.capacity()) array.reserve(with_spare(n));
-    array.resize(n, zero_value<typename std::decay_t<decltype(field)>::value_type>());
+    resize_with_spare(array, n, zero_value<typename std::decay_t<decltype(field)>::value_type>());
   });
   history.resize(n_total);
   n_local_ = n_local;
