@@ -139,7 +139,7 @@ std::uint64_t particle_hash(const ParticleStore& s, std::size_t i, int version) 
       h = mix(mix(h, s.mass_kg(i)), s.inertia_kg_m2(i));
   });
   h = mix(h, static_cast<std::uint64_t>(s.history.count(i)));
-  for (const std::uint64_t key : s.history.partners(i)) h = mix(h, key);
+  for (const PartnerKey key : s.history.partners(i)) h = mix(h, stored_key(key));
   for (const Vec3& spring : s.history.springs(i)) h = mix(h, spring);
   return h;
 }
@@ -368,18 +368,37 @@ std::string particles_path(const char* name) {
 }
 
 // A velocity Verlet run writes zeros for Gear's derivatives and reads none back; they are still
-// checked, one at a time, so that damage there is refused as anywhere else.
-void require_zeros(const std::vector<std::pair<std::string, Hid>>& sets, const Rows& rows,
-                   hid_t dxpl) {
+// checked, one at a time, so that damage there is refused as anywhere else. Returns what is
+// wrong, or nothing: the reads are collective, so no rank may stop before the others are done.
+std::string nonzero_dataset(const std::vector<std::pair<std::string, Hid>>& sets, const Rows& rows,
+                            hid_t dxpl) {
+  std::string error;
   std::vector<Vec3> values(rows.count);
   for (const auto& [name, set] : sets) {
     read_rows(set.get(), particles_path(name.c_str()), values.data(), rows, dxpl);
     for (const Vec3& v : values)
-      if (std::bit_cast<std::uint64_t>(v.x()) | std::bit_cast<std::uint64_t>(v.y()) |
-          std::bit_cast<std::uint64_t>(v.z()))
-        throw Refusal(std::string(kReading) + "checksum mismatch (" + particles_path(name.c_str()) +
-                      " of a velocity Verlet checkpoint is not zero)");
+      if (error.empty() &&
+          (std::bit_cast<std::uint64_t>(v.x()) | std::bit_cast<std::uint64_t>(v.y()) |
+           std::bit_cast<std::uint64_t>(v.z())))
+        error = std::string(kReading) + "checksum mismatch (" + particles_path(name.c_str()) +
+                " of a velocity Verlet checkpoint is not zero)";
   }
+  return error;
+}
+
+// The partners of the entries assign_counts laid out, from the keys as stored (64 bits), and
+// the ids: both must fit the partner keys. Called once every collective read is done, since it
+// may throw on one rank alone.
+void set_partners(ParticleStore& loaded, std::span<const std::uint64_t> stored) {
+  for (const std::uint64_t id : loaded.id)
+    if (id > kMaxKeyedId)
+      throw Refusal(std::string(kReading) + "particles/id holds " + std::to_string(id) +
+                    ", past the largest id a run holds (" + std::to_string(kMaxKeyedId) + ")");
+  const std::span<PartnerKey> keys = loaded.history.all_partners_to_fill();
+  for (std::size_t k = 0; k < stored.size(); ++k)
+    if (!key_of_stored(stored[k], keys[k]))
+      throw Refusal(std::string(kReading) + "contacts/partner holds " + std::to_string(stored[k]) +
+                    ", neither a particle id up to " + std::to_string(kMaxKeyedId) + " nor a wall");
 }
 
 // The springs of the entries assign_counts laid out, straight into the history: with rolling
@@ -446,7 +465,7 @@ void write_checkpoint(const std::filesystem::path& path, CheckpointMeta meta,
     counts[i] = static_cast<std::uint8_t>(store.history.count(i));
     const auto keys = store.history.partners(i);
     const auto values = store.history.springs(i);
-    partners.insert(partners.end(), keys.begin(), keys.end());
+    for (const PartnerKey key : keys) partners.push_back(stored_key(key));
     for (std::size_t k = 0; k < keys.size(); ++k) {
       spring_values.push_back(values[k * (rolling ? 2 : 1)]);
       if (rolling) rolling_values.push_back(values[2 * k + 1]);
@@ -655,12 +674,15 @@ CheckpointMeta read_checkpoint(const std::filesystem::path& path, ParticleStore&
           read_rows(arrays[k++].second.get(), particles_path(name), array.data(), particles,
                     dxpl.get());
         });
-        require_zeros(zero_arrays, particles, dxpl.get());
+        const std::string nonzero = nonzero_dataset(zero_arrays, particles, dxpl.get());
         // Straight into the history's flat arrays: no second copy, no growing run by run.
         loaded.history.assign_counts(std::vector<std::uint32_t>(counts.begin(), counts.end()));
-        read_rows(partner_set.get(), "contacts/partner",
-                  loaded.history.all_partners_to_fill().data(), springs, dxpl.get());
+        std::vector<std::uint64_t> stored_partners(springs.count);
+        read_rows(partner_set.get(), "contacts/partner", stored_partners.data(), springs,
+                  dxpl.get());
         read_springs(loaded.history, spring_set.get(), rolling_set.get(), springs, dxpl.get());
+        if (!nonzero.empty()) throw Refusal(nonzero);
+        set_partners(loaded, stored_partners);
         local_hash = local_particle_hash(loaded, meta.version);
       },
       comm));

@@ -16,6 +16,20 @@ namespace {
 static_assert(sizeof(Vec3) == 3 * sizeof(double), "springs are copied as packed doubles");
 }  // namespace
 
+PartnerKey particle_key(std::uint64_t id) {
+  if (id > kMaxKeyedId)
+    throw std::logic_error("particle id " + std::to_string(id) + " past the partner keys' range");
+  return static_cast<PartnerKey>(id);
+}
+
+bool key_of_stored(std::uint64_t stored, PartnerKey& key) {
+  constexpr std::uint64_t kStoredWallBit = std::uint64_t{1} << 63;
+  const std::uint64_t value = stored & ~kStoredWallBit;
+  if (value > kMaxKeyedId) return false;
+  key = static_cast<PartnerKey>(value) | ((stored & kStoredWallBit) ? kWallKeyBit : 0);
+  return true;
+}
+
 void ContactHistory::set_width(int width) {
   if (width == width_) return;
   if (width < 1 || width > kMaxWidth)
@@ -31,12 +45,12 @@ void ContactHistory::resize(std::size_t n) {
   resize_with_spare(count_, n, 0);
 }
 
-const Vec3* ContactHistory::find(std::size_t i, std::uint64_t partner) const {
+const Vec3* ContactHistory::find(std::size_t i, PartnerKey partner) const {
   const std::int64_t k = find_entry(i, partner);
   return k < 0 ? nullptr : &spring_[spring_index(static_cast<std::size_t>(k))];
 }
 
-std::int64_t ContactHistory::find_entry(std::size_t i, std::uint64_t partner) const {
+std::int64_t ContactHistory::find_entry(std::size_t i, PartnerKey partner) const {
   const std::uint32_t s = start_[i];
   for (std::uint32_t k = s; k < s + count_[i]; ++k)
     if (partner_[k] == partner) return k;
@@ -75,7 +89,7 @@ std::uint32_t ContactHistory::reserve_run(std::size_t i, std::size_t n) {
 }
 
 void ContactHistory::compact() {
-  std::vector<std::uint64_t> partners;
+  std::vector<PartnerKey> partners;
   std::vector<Vec3> springs;
   partners.reserve(live_ + live_ / 4);
   springs.reserve(spring_index(live_ + live_ / 4));
@@ -91,7 +105,7 @@ void ContactHistory::compact() {
   spring_.swap(springs);
 }
 
-void ContactHistory::set(std::size_t i, std::span<const std::uint64_t> partners,
+void ContactHistory::set(std::size_t i, std::span<const PartnerKey> partners,
                          std::span<const Vec3> springs) {
   if (springs.size() != spring_index(partners.size()))
     throw std::logic_error("ContactHistory::set: not width() springs per partner");
@@ -106,7 +120,7 @@ void ContactHistory::copy_particle(std::size_t dst, const ContactHistory& from, 
   if (from.width_ != width_)
     throw std::logic_error("ContactHistory::copy_particle: histories of different widths");
   // Copied out first: the source run may move when the destination's grows.
-  const std::vector<std::uint64_t> partners(from.partners(src).begin(), from.partners(src).end());
+  const std::vector<PartnerKey> partners(from.partners(src).begin(), from.partners(src).end());
   const std::vector<Vec3> springs(from.springs(src).begin(), from.springs(src).end());
   set(dst, partners, springs);
 }
@@ -151,7 +165,7 @@ void ContactHistory::assign_counts(std::span<const std::uint32_t> counts) {
 }
 
 void ContactHistory::assign(std::span<const std::uint32_t> counts,
-                            std::vector<std::uint64_t>&& partners, std::vector<Vec3>&& springs) {
+                            std::vector<PartnerKey>&& partners, std::vector<Vec3>&& springs) {
   const std::size_t total = set_runs(counts);
   if (partners.size() != total || springs.size() != spring_index(total))
     throw std::logic_error("ContactHistory::assign: not one partner and width() springs an entry");
@@ -192,7 +206,7 @@ std::size_t ContactHistory::packed_size(std::size_t i, bool particles_only) cons
   std::size_t n = static_cast<std::size_t>(count(i));
   if (particles_only) {
     n = 0;
-    for (const std::uint64_t key : partners(i)) n += (key & kWallKeyBit) == 0;
+    for (const PartnerKey key : partners(i)) n += (key & kWallKeyBit) == 0;
   }
   return 1 + n * entry_bytes();
 }
@@ -203,13 +217,13 @@ std::size_t ContactHistory::pack(std::size_t i, std::byte* out, bool particles_o
   std::byte* key_out = out + 1;
   std::size_t kept = 0;
   for (std::size_t k = 0; k < keys.size(); ++k) kept += !particles_only || !(keys[k] & kWallKeyBit);
-  std::byte* spring_out = key_out + kept * sizeof(std::uint64_t);
+  std::byte* spring_out = key_out + kept * sizeof(PartnerKey);
   const std::size_t spring_bytes = spring_index(sizeof(Vec3));
   for (std::size_t k = 0; k < keys.size(); ++k) {
     if (particles_only && (keys[k] & kWallKeyBit)) continue;
-    std::memcpy(key_out, &keys[k], sizeof(std::uint64_t));
+    std::memcpy(key_out, &keys[k], sizeof(PartnerKey));
     std::memcpy(spring_out, values[spring_index(k)].data(), spring_bytes);
-    key_out += sizeof(std::uint64_t);
+    key_out += sizeof(PartnerKey);
     spring_out += spring_bytes;
   }
   const auto count = static_cast<std::uint8_t>(kept);
@@ -223,15 +237,15 @@ std::size_t ContactHistory::unpack(std::size_t i, const std::byte* in) {
   const std::uint32_t s = reserve_run(i, count);
   const std::size_t n = count;
   if (n == 0) return 1;
-  std::memcpy(&partner_[s], in + 1, n * sizeof(std::uint64_t));
-  std::memcpy(spring_[spring_index(s)].data(), in + 1 + n * sizeof(std::uint64_t),
+  std::memcpy(&partner_[s], in + 1, n * sizeof(PartnerKey));
+  std::memcpy(spring_[spring_index(s)].data(), in + 1 + n * sizeof(PartnerKey),
               spring_index(n) * sizeof(Vec3));
   return 1 + n * entry_bytes();
 }
 
 std::size_t ContactHistory::memory_bytes() const {
   return start_.capacity() * sizeof(std::uint32_t) + count_.capacity() +
-         partner_.capacity() * sizeof(std::uint64_t) + spring_.capacity() * sizeof(Vec3);
+         partner_.capacity() * sizeof(PartnerKey) + spring_.capacity() * sizeof(Vec3);
 }
 
 }  // namespace grainflow

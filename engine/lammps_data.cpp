@@ -9,6 +9,7 @@
 #include <unordered_map>
 #include <unordered_set>
 
+#include "engine/contact_history.hpp"
 #include "engine/errors.hpp"
 
 namespace grainflow {
@@ -166,7 +167,10 @@ class DataReader {
     std::string extra;
     if (!(fields >> id >> type >> diameter >> density >> x >> y >> z) || (fields >> extra))
       fail("expected \"id type diameter density x y z\" (atom style sphere), got \"" + s + "\"");
-    if (id < 1) fail("expected an atom id >= 1, got " + std::to_string(id));
+    // The contact histories key partners by id in 32 bits, as LAMMPS' default tagint.
+    if (id < 1 || static_cast<std::uint64_t>(id) > kMaxKeyedId)
+      fail("expected an atom id from 1 to " + std::to_string(kMaxKeyedId) + ", got " +
+           std::to_string(id));
     if (!(diameter > 0) || !std::isfinite(diameter))
       fail("expected a positive diameter, got " + std::to_string(diameter));
     if (!(density > 0) || !std::isfinite(density))

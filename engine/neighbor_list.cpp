@@ -40,7 +40,7 @@ void reallocate(std::vector<T, A>& v, std::size_t capacity) {
 }
 
 // The slot of owner's entry for partner: the history's springs are the slots (adopted).
-std::int32_t slot_of(const ContactHistory& h, std::size_t owner, std::uint64_t partner) {
+std::int32_t slot_of(const ContactHistory& h, std::size_t owner, PartnerKey partner) {
   const std::int64_t e = h.find_entry(owner, partner);
   return e < 0 ? kNoSpring : static_cast<std::int32_t>(e);
 }
@@ -184,7 +184,8 @@ void NeighborList::build_pairs(const ParticleStore& p, const CellGrid& grid, boo
   PairVector().swap(ghost_pairs);  // freed before the slots' lookups and the rest of the build
   if (canonical) sort_canonically(pairs_, p);
   trim(pairs_);
-  for (NeighborPair& pair : pairs_) pair.slot = slot_of(p.history, pair.i, p.id[pair.j]);
+  for (NeighborPair& pair : pairs_)
+    pair.slot = slot_of(p.history, pair.i, particle_key(p.id[pair.j]));
 }
 
 void NeighborList::order_slots_as_list() {
@@ -258,13 +259,14 @@ NeighborList::HistoryLayout NeighborList::history_layout(const ParticleStore& p)
   h.partners.resize(total);
   h.slot_of_entry.resize(total);
   std::vector<std::uint32_t> next(start.begin(), start.end() - 1);
-  const auto put = [&](std::size_t i, std::uint64_t key, std::int32_t slot) {
+  const auto put = [&](std::size_t i, PartnerKey key, std::int32_t slot) {
     const std::uint32_t e = next[i]++;
     h.partners[e] = key;
     h.slot_of_entry[e] = slot;
   };
   for (const NeighborPair& pair : pairs_)
-    if (pair.slot != kNoSpring && pair.i < n_local_) put(pair.i, p.id[pair.j], pair.slot);
+    if (pair.slot != kNoSpring && pair.i < n_local_)
+      put(pair.i, particle_key(p.id[pair.j]), pair.slot);
   for (std::size_t i = 0; i < n_local_; ++i)
     for (std::uint32_t c = wall_begin_[i]; c < wall_begin_[i + 1]; ++c)
       if (wall_candidates_[c].slot != kNoSpring)

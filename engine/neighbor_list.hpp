@@ -113,7 +113,7 @@ class NeighborList {
   /// order): the counts, the partners, and the slot that holds each entry's springs.
   struct HistoryLayout {
     std::vector<std::uint32_t> counts;
-    std::vector<std::uint64_t> partners;
+    std::vector<PartnerKey> partners;
     std::vector<std::int32_t> slot_of_entry;
   };
   HistoryLayout history_layout(const ParticleStore& p) const;

@@ -43,7 +43,7 @@ std::uint64_t digest(const grainflow::ParticleStore& s) {
     grainflow::for_each_stored(s, grainflow::kCheckpoint,
                                [&](const auto&, const auto& array) { h = mix(h, array[i]); });
     for (int k = 0; k < s.history.count(i); ++k) {
-      h = mix(h, s.history.partners(i)[k]);
+      h = mix(h, grainflow::stored_key(s.history.partners(i)[k]));
       h = mix(h, s.history.springs(i)[k]);
     }
   }

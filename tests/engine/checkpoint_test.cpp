@@ -117,7 +117,7 @@ ParticleStore random_store(int rank, int ranks, std::uint64_t seed, const Layout
   const std::size_t n = count_on(rank, ranks, layout);
   s.append_locals(n);
   for (std::size_t i = 0; i < n; ++i) {
-    s.id[i] = rng();
+    s.id[i] = rng() & kMaxKeyedId;  // as the partner keys hold them
     s.radius[i] = 1.0e-3 + 1.0e-4 * unit(rng);
     s.layer[i] = static_cast<std::int32_t>(static_cast<std::uint32_t>(rng()));
     s.x[i] = vec(0.1);
@@ -137,10 +137,10 @@ ParticleStore random_store(int rank, int ranks, std::uint64_t seed, const Layout
     if (!layout.springs) continue;
     // Counts 0..kSlots, with particle 1 full and every 5th without contacts.
     const int count = i % 5 == 0 ? 0 : i == 1 ? 16 : static_cast<int>(rng() % (16 + 1));
-    std::vector<std::uint64_t> partners;
+    std::vector<PartnerKey> partners;
     std::vector<Vec3> springs;
     for (int k = 0; k < count; ++k) {
-      partners.push_back(k % 3 == 2 ? wall_key(rng() % 12) : rng() & ~kWallKeyBit);
+      partners.push_back(k % 3 == 2 ? wall_key(rng() % 12) : particle_key(rng() & kMaxKeyedId));
       springs.push_back(vec(1.0e-5));
     }
     s.history.set(i, partners, springs);
@@ -222,7 +222,8 @@ std::string difference(const ParticleStore& a, std::size_t i, const ParticleStor
     d += " history count";
   } else {
     const auto n_bytes = static_cast<std::size_t>(n);
-    if (!same_bytes(a.history.partners(i).data(), b.history.partners(j).data(), 8 * n_bytes))
+    if (!same_bytes(a.history.partners(i).data(), b.history.partners(j).data(),
+                    sizeof(PartnerKey) * n_bytes))
       d += " partners";
     if (!same_bytes(a.history.springs(i).data(), b.history.springs(j).data(), 24 * n_bytes))
       d += " springs";
@@ -408,7 +409,7 @@ TEST(Checkpoint, WallKeysSurvive) {
   read_checkpoint(file, store, MPI_COMM_WORLD);
   long walls = 0;
   for (std::size_t i = 0; i < store.n_local(); ++i)
-    for (const std::uint64_t key : store.history.partners(i)) walls += (key & kWallKeyBit) != 0;
+    for (const PartnerKey key : store.history.partners(i)) walls += (key & kWallKeyBit) != 0;
   MPI_Allreduce(MPI_IN_PLACE, &walls, 1, MPI_LONG, MPI_SUM, MPI_COMM_WORLD);
   // The field-by-field comparison covers their bits; this makes sure there were some.
   EXPECT_GT(walls, 0);
@@ -542,10 +543,12 @@ TEST(Checkpoint, RefusesAFlippedBitInAnyDataset) {
   const fs::path good = dir / "good.h5";
   const Layout layout{.base = 60, .empty_rank = true, .springs = true};
   write_random(good, 10, layout);
-  // Values that occur once in the file: random doubles and 64-bit keys of writer rank 0.
+  // Values that occur once in the file: random doubles and the stored (64-bit) keys of writer
+  // rank 0.
   const ParticleStore s = random_store(0, world_size(), 10, layout);
   std::size_t with_contacts = 2;
-  while (s.history.count(with_contacts) == 0 || (s.history.partners(with_contacts)[0] >> 63))
+  while (s.history.count(with_contacts) == 0 ||
+         (s.history.partners(with_contacts)[0] & kWallKeyBit))
     ++with_contacts;
   Checks checks;
   const auto check = [&](const char* what, bool unique) {
@@ -562,7 +565,8 @@ TEST(Checkpoint, RefusesAFlippedBitInAnyDataset) {
   check("w", flip_in_value(good, dir / "w.h5", s.w[10].z()));
   check("w5", flip_in_value(good, dir / "w5.h5", s.w5[11].y()));
   check("order_key", flip_in_value(good, dir / "order_key.h5", s.order_key[12]));
-  check("partner", flip_in_value(good, dir / "partner.h5", s.history.partners(with_contacts)[0]));
+  check("partner",
+        flip_in_value(good, dir / "partner.h5", stored_key(s.history.partners(with_contacts)[0])));
   check("spring", flip_in_value(good, dir / "spring.h5", s.history.springs(with_contacts)[0].x()));
   check("step_attribute", flip_in_value(good, dir / "step_attribute.h5", test_meta(10).step));
 

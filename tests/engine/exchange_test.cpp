@@ -139,10 +139,10 @@ ParticleStore make_set(const Decomposition& d, std::uint64_t seed, double z_max 
     s.contacts[i] = static_cast<std::int32_t>(k % 5);
     // 0..16 entries, walls among them, so full histories and wall filtering are exercised.
     const std::size_t entries = (k * 7) % 17;
-    std::vector<std::uint64_t> partners;
+    std::vector<PartnerKey> partners;
     std::vector<Vec3> springs;
     for (std::size_t e = 0; e < entries; ++e) {
-      partners.push_back(e % 3 == 1 ? wall_key(e + k % 4) : (k + 1 + e * 37) % n + 1);
+      partners.push_back(e % 3 == 1 ? wall_key(e + k % 4) : particle_key((k + 1 + e * 37) % n + 1));
       springs.push_back(random_vec(1e-4));
     }
     s.history.set(i, partners, springs);
@@ -219,7 +219,7 @@ std::string ghost_mismatch(const ParticleStore& s, std::size_t i, const Particle
   });
   if (!local_only_with_ghost_rows.empty())
     return who + "ghost rows in" + local_only_with_ghost_rows;
-  std::vector<std::uint64_t> partners;
+  std::vector<PartnerKey> partners;
   std::vector<Vec3> springs;
   for (int k = 0; k < ref.history.count(j); ++k) {
     if (ref.history.partners(j)[k] & kWallKeyBit) continue;
@@ -665,7 +665,7 @@ TEST(ParticleStore, RemovalKeepsOrderAndReusedSlotsStartEmpty) {
     spec.density_kg_m3 = 2500;
     spec.position = Vec3(0.001 * id, 0, 0);
     s.add_local(spec);
-    const std::vector<std::uint64_t> partners(id % 4 + 1, 100 + id);
+    const std::vector<PartnerKey> partners(id % 4 + 1, particle_key(100 + id));
     const std::vector<Vec3> springs(partners.size(), spring * double(id));
     s.history.set(s.size() - 1, partners, springs);
   }
@@ -673,7 +673,7 @@ TEST(ParticleStore, RemovalKeepsOrderAndReusedSlotsStartEmpty) {
   EXPECT_EQ(g, 10u);
   for (std::size_t i = g; i < s.size(); ++i) {
     s.id[i] = 50 + i;
-    const std::vector<std::uint64_t> partner = {7};
+    const std::vector<PartnerKey> partner = {7};
     const std::vector<Vec3> ghost_spring = {spring};
     s.history.set(i, partner, ghost_spring);
   }

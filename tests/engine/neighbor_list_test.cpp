@@ -191,10 +191,10 @@ TEST(NeighborList, SpringsGoIntoSlotsAndBackToTheirOwnersUnchanged) {
   for (std::size_t i = 0; i < f.s.size(); ++i) {
     std::sort(owned[i].begin(), owned[i].end(),
               [](const auto& l, const auto& r) { return l.first < r.first; });
-    std::vector<std::uint64_t> keys;
+    std::vector<PartnerKey> keys;
     std::vector<Vec3> springs;
     for (const auto& [key, spring] : owned[i]) {
-      keys.push_back(key);
+      keys.push_back(particle_key(key));
       springs.push_back(spring);
     }
     f.s.history.set(i, keys, springs);
@@ -218,7 +218,7 @@ TEST(NeighborList, SpringsGoIntoSlotsAndBackToTheirOwnersUnchanged) {
   for (std::size_t i = 0; i < f.s.n_local(); ++i) {
     ASSERT_EQ(f.s.history.count(i), static_cast<int>(owned[i].size()));
     for (std::size_t e = 0; e < owned[i].size(); ++e) {
-      EXPECT_EQ(f.s.history.partners(i)[e], owned[i][e].first);
+      EXPECT_EQ(f.s.history.partners(i)[e], particle_key(owned[i][e].first));
       EXPECT_EQ(f.s.history.springs(i)[e], owned[i][e].second);
     }
   }
@@ -243,7 +243,7 @@ TEST(NeighborList, AnEndedContactsSlotIsReusedZeroed) {
     if (owner < f.s.n_local()) break;
   }
   ASSERT_LT(owner, f.s.n_local());
-  const std::vector<std::uint64_t> key = {partner_id};
+  const std::vector<PartnerKey> key = {particle_key(partner_id)};
   const std::vector<Vec3> spring = {Vec3(1e-6, 2e-6, 3e-6)};
   f.s.history.set(owner, key, spring);
   f.list.build(f.s, f.grid, f.index, f.walls, 0.0, false);

@@ -8,6 +8,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <stdexcept>
 #include <vector>
 
 #include "engine/cell_grid.hpp"
@@ -62,7 +63,7 @@ TEST(ContactHistoryWidth, TwoSpringsPerEntryTravelTogether) {
   ContactHistory h;
   h.set_width(2);
   h.resize(3);
-  const std::vector<std::uint64_t> keys = {5, 9, wall_key(2)};
+  const std::vector<PartnerKey> keys = {5, 9, wall_key(2)};
   std::vector<Vec3> springs;
   for (int k = 0; k < 3; ++k)
     for (const Vec3& s : two_springs(k + 1)) springs.push_back(s);
@@ -72,7 +73,7 @@ TEST(ContactHistoryWidth, TwoSpringsPerEntryTravelTogether) {
   EXPECT_EQ(*(h.find(1, 9) + 1), two_springs(2)[1]);
   // Ghost packing drops the wall entry with both of its springs.
   std::vector<std::byte> buffer(h.packed_size(1, true));
-  EXPECT_EQ(buffer.size(), 1 + 2 * (8 + 2 * 24u));
+  EXPECT_EQ(buffer.size(), 1 + 2 * (sizeof(PartnerKey) + 2 * 24u));
   EXPECT_EQ(h.pack(1, buffer.data(), true), buffer.size());
   EXPECT_EQ(h.unpack(0, buffer.data()), buffer.size());
   ASSERT_EQ(h.count(0), 2);
@@ -94,10 +95,10 @@ TEST(ContactHistoryWidth, WidthOneKeepsTwentyFourBytesLessPerEntry) {
   two.set_width(2);
   one.resize(1);
   two.resize(1);
-  one.set(0, std::vector<std::uint64_t>{1, 2}, std::vector<Vec3>(2, Vec3::Ones()));
-  two.set(0, std::vector<std::uint64_t>{1, 2}, std::vector<Vec3>(4, Vec3::Ones()));
+  one.set(0, std::vector<PartnerKey>{1, 2}, std::vector<Vec3>(2, Vec3::Ones()));
+  two.set(0, std::vector<PartnerKey>{1, 2}, std::vector<Vec3>(4, Vec3::Ones()));
   EXPECT_EQ(two.packed_size(0, false) - one.packed_size(0, false), 2 * 24u);
-  EXPECT_THROW(one.set(0, std::vector<std::uint64_t>{1}, std::vector<Vec3>(2, Vec3::Ones())),
+  EXPECT_THROW(one.set(0, std::vector<PartnerKey>{1}, std::vector<Vec3>(2, Vec3::Ones())),
                std::logic_error);
 }
 
@@ -113,8 +114,8 @@ TEST(NeighborListWidth, RollingSpringsGoIntoSlotsAndBack) {
     s.add_local(p);
   }
   // Particle 0 owns its contact with 1, particle 1 its contact with 2.
-  s.history.set(0, std::vector<std::uint64_t>{11}, two_springs(1));
-  s.history.set(1, std::vector<std::uint64_t>{12}, two_springs(2));
+  s.history.set(0, std::vector<PartnerKey>{11}, two_springs(1));
+  s.history.set(1, std::vector<PartnerKey>{12}, two_springs(2));
   s.set_order_keys(true);  // all in one cell: the canonical order is by id
   std::vector<PolygonWall> walls;
   CellGrid grid(Vec3::Zero(), Vec3::Constant(0.02), 2.5e-3);
@@ -137,6 +138,24 @@ TEST(NeighborListWidth, RollingSpringsGoIntoSlotsAndBack) {
   // A list of another width refuses the store.
   NeighborList narrow(0.4e-3, 1);
   EXPECT_THROW(narrow.build(s, grid, index, walls, 0.0, true), std::logic_error);
+}
+
+// Partner keys are 32 bits in memory and 64 in checkpoints (walls tagged with bit 63 there, as
+// versions 1-4 held them): the two forms map onto each other, and a stored key out of the
+// 32-bit range is refused, not cut short.
+TEST(ContactHistoryKeys, StoredKeysRoundTripAndOutOfRangeOnesAreRefused) {
+  for (const PartnerKey key :
+       {PartnerKey{0}, PartnerKey{7}, particle_key(kMaxKeyedId), wall_key(0), wall_key(41)}) {
+    PartnerKey back = 1;
+    ASSERT_TRUE(key_of_stored(stored_key(key), back));
+    EXPECT_EQ(back, key);
+  }
+  EXPECT_EQ(stored_key(wall_key(3)), (std::uint64_t{1} << 63) | 3);
+  EXPECT_EQ(stored_key(particle_key(12345)), 12345u);
+  PartnerKey key = 0;
+  EXPECT_FALSE(key_of_stored(kMaxKeyedId + 1, key));
+  EXPECT_FALSE(key_of_stored((std::uint64_t{1} << 63) | (std::uint64_t{1} << 40), key));
+  EXPECT_THROW(particle_key(kMaxKeyedId + 1), std::logic_error);
 }
 
 }  // namespace
