@@ -20,6 +20,7 @@ add_library(grainflow_engine
   discharge.cpp
   exchange.cpp
   filling.cpp
+  grid_region.cpp
   hopper_geometry.cpp
   initial_overlap.cpp
   integrator.cpp

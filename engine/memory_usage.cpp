@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <utility>
 
 namespace grainflow {
 
@@ -31,6 +32,7 @@ std::size_t pages_to_bytes(unsigned long pages) {
 }
 
 std::size_t anonymous_peak = 0;  // the process's own high-water mark, as ru_maxrss is
+std::size_t recent_peak = 0;     // since the last take_recent_peak_anonymous_bytes()
 }  // namespace
 
 void return_large_blocks_when_freed() {
@@ -63,12 +65,19 @@ std::size_t anonymous_resident_bytes() {
 }
 
 void sample_memory_peak() {
-  anonymous_peak = std::max(anonymous_peak, anonymous_resident_bytes());
+  const std::size_t now = anonymous_resident_bytes();
+  anonymous_peak = std::max(anonymous_peak, now);
+  recent_peak = std::max(recent_peak, now);
 }
 
 std::size_t peak_anonymous_bytes() {
   sample_memory_peak();
   return anonymous_peak;
+}
+
+std::size_t take_recent_peak_anonymous_bytes() {
+  sample_memory_peak();
+  return std::exchange(recent_peak, 0);
 }
 
 }  // namespace grainflow

@@ -27,5 +27,9 @@ std::size_t anonymous_resident_bytes();
 void sample_memory_peak();
 /// Largest anonymous resident memory recorded, this moment included, bytes.
 std::size_t peak_anonymous_bytes();
+/// Largest anonymous resident memory recorded since the last call (or the start), this moment
+/// included, bytes. Ranks that call it at the same step can sum it into the run's peak at that
+/// step, which a sum of each rank's own peak (reached at different steps) overstates.
+std::size_t take_recent_peak_anonymous_bytes();
 
 }  // namespace grainflow

@@ -258,7 +258,7 @@ MemoryNow memory_before_particles(MPI_Comm comm) {
           sum(static_cast<double>(anonymous_resident_bytes()), comm)};
 }
 
-void summarise_end(const Simulation& sim, const MemoryNow& before, RunSummary& s) {
+void summarise_end(Simulation& sim, const MemoryNow& before, RunSummary& s) {
   const MPI_Comm comm = sim.view().comm;
   s.particles_final = sim.particle_count();
   s.steps = sim.step_count();
@@ -272,11 +272,16 @@ void summarise_end(const Simulation& sim, const MemoryNow& before, RunSummary& s
   s.resident_before_particles_bytes = before.resident;
   s.peak_resident_bytes = sum(static_cast<double>(peak_resident_bytes()), comm);
   s.anonymous_before_particles_bytes = before.anonymous;
-  s.peak_anonymous_bytes = sum(static_cast<double>(peak_anonymous_bytes()), comm);
+  s.peak_anonymous_bytes = sim.peak_total_anonymous_bytes();
+  s.peak_anonymous_sum_of_ranks_bytes = sum(static_cast<double>(peak_anonymous_bytes()), comm);
   s.engine_bytes = sum(static_cast<double>(sim.memory_bytes()), comm);
-  s.bytes_per_particle = s.particles_initial > 0 ? (s.peak_anonymous_bytes - before.anonymous) /
-                                                       static_cast<double>(s.particles_initial)
-                                                 : 0;
+  const auto per_particle = [&](double peak) {
+    return s.particles_initial > 0
+               ? (peak - before.anonymous) / static_cast<double>(s.particles_initial)
+               : 0;
+  };
+  s.bytes_per_particle = per_particle(s.peak_anonymous_bytes);
+  s.bytes_per_particle_sum_of_ranks = per_particle(s.peak_anonymous_sum_of_ranks_bytes);
 }
 
 }  // namespace
@@ -351,9 +356,11 @@ void write_summary_json(const RunSummary& s, const std::filesystem::path& file) 
       << "  \"peak_resident_bytes\": " << s.peak_resident_bytes << ",\n"
       << "  \"resident_before_particles_bytes\": " << s.resident_before_particles_bytes << ",\n"
       << "  \"peak_anonymous_bytes\": " << s.peak_anonymous_bytes << ",\n"
+      << "  \"peak_anonymous_sum_of_ranks_bytes\": " << s.peak_anonymous_sum_of_ranks_bytes << ",\n"
       << "  \"anonymous_before_particles_bytes\": " << s.anonymous_before_particles_bytes << ",\n"
       << "  \"engine_bytes\": " << s.engine_bytes << ",\n"
-      << "  \"bytes_per_particle\": " << s.bytes_per_particle;
+      << "  \"bytes_per_particle\": " << s.bytes_per_particle << ",\n"
+      << "  \"bytes_per_particle_sum_of_ranks\": " << s.bytes_per_particle_sum_of_ranks;
   if (s.has_discharge)
     out << ",\n"
         << "  \"discharged_mass_kg\": " << s.discharged_mass_kg << ",\n"

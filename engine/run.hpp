@@ -33,14 +33,19 @@ struct RunSummary {
   // Memory, summed over ranks: the peak resident size, what was resident before the particles
   // were made (libraries, MPI), the same two of the anonymous memory (heap and private
   // mappings, without the shared libraries' pages), and the engine's particle, contact and
-  // list arrays at the end.
+  // list arrays at the end. The anonymous peak is the largest sum at one list build; each
+  // rank's own peak, summed, is also kept (the ranks reach theirs at different steps, when
+  // moved planes have shifted particles between them).
   double peak_resident_bytes = 0;
   double resident_before_particles_bytes = 0;
   double peak_anonymous_bytes = 0;
+  double peak_anonymous_sum_of_ranks_bytes = 0;
   double anonymous_before_particles_bytes = 0;
   double engine_bytes = 0;
   /// (anonymous peak - anonymous before) / particles: what each particle costs at the peak, B.
   double bytes_per_particle = 0;
+  /// As bytes_per_particle, from each rank's own peak, summed.
+  double bytes_per_particle_sum_of_ranks = 0;
   // Set only with a [discharge] table; otherwise 0 and left out of summary.json.
   bool has_discharge = false;
   double discharged_mass_kg = 0;       ///< mass below the orifice plane at the end

@@ -12,6 +12,7 @@
 
 #include "engine/communicator.hpp"
 #include "engine/errors.hpp"
+#include "engine/grid_region.hpp"
 #include "engine/material.hpp"
 #include "engine/memory_usage.hpp"
 #include "engine/stop_request.hpp"
@@ -162,19 +163,17 @@ void Simulation::collectively(const std::function<void()>& work) const {
   comm::collectively(comm_, work, step_context());
 }
 
-void Simulation::use_grid_of_my_box() {
-  // The grid covers my box and its halo only: the ghosts reach cell_size beyond the box.
-  const Box& box = decomposition_.my_box();
-  if (grid_ && box.lo == grid_box_.lo && box.hi == grid_box_.hi) return;
-  const Vec3 halo = Vec3::Constant(cell_size_m_);
-  const Vec3 lo = (box.lo - halo).cwiseMax(config_.domain_min);
-  const Vec3 hi = (box.hi + halo).cwiseMin(config_.domain_max);
+void Simulation::fit_grid_to_particles() {
+  const std::optional<Box> region = grid_region(
+      store_.x, grid_ ? std::optional<Box>(grid_box_) : std::nullopt, decomposition_.my_box(),
+      Box{config_.domain_min, config_.domain_max}, cell_size_m_);
+  if (!region) return;
   // The old grid goes first: emplace would build the new one while the old is still held.
   wall_index_.reset();
   grid_.reset();
-  grid_.emplace(make_grid(config_, lo, hi, cell_size_m_));
+  grid_.emplace(make_grid(config_, region->lo, region->hi, cell_size_m_));
   wall_index_.emplace(*grid_, walls_, max_radius_m_ + 0.5 * list_.skin_m());
-  grid_box_ = box;
+  grid_box_ = *region;
 }
 
 void Simulation::rebuild(double& comm_s, bool rekey) {
@@ -196,10 +195,30 @@ void Simulation::rebuild(double& comm_s, bool rekey) {
   start = wall_time_s();
   exchange_.build_ghosts(store_, decomposition_, cell_size_m_);
   comm_s += wall_time_s() - start;
-  use_grid_of_my_box();
+  fit_grid_to_particles();
   // Migration's and the ghost build's buffers are gone; the list is about to be made anew.
   release_free_heap_pages();
   list_.build(store_, *grid_, *wall_index_, walls_, time_s_, config_.decomposition.reproducible);
+}
+
+void Simulation::rebuild_collectively(double& comm_s, bool rekey) {
+  collectively([&] { rebuild(comm_s, rekey); });
+  const double start = wall_time_s();
+  add_memory_sample();
+  comm_s += wall_time_s() - start;
+}
+
+void Simulation::add_memory_sample() {
+  // Each rank's memory peaks at its builds, which are at the same steps on every rank.
+  const auto mine = static_cast<double>(take_recent_peak_anonymous_bytes());
+  double total = 0;
+  MPI_Allreduce(&mine, &total, 1, MPI_DOUBLE, MPI_SUM, comm_);
+  peak_total_anonymous_bytes_ = std::max(peak_total_anonymous_bytes_, total);
+}
+
+double Simulation::peak_total_anonymous_bytes() {
+  add_memory_sample();
+  return peak_total_anonymous_bytes_;
 }
 
 Simulation::GhostWait Simulation::evaluate_forces(double spring_dt_s, bool ghosts_in_flight) {
@@ -225,7 +244,7 @@ Simulation::GhostWait Simulation::evaluate_forces(double spring_dt_s, bool ghost
 void Simulation::notify_start() {
   started_ = true;
   double comm_s = 0;
-  collectively([&] { rebuild(comm_s, !keys_loaded_); });
+  rebuild_collectively(comm_s, !keys_loaded_);
   if (restarted_) {
     // The saved accelerations and springs are those the uninterrupted run had after its last
     // correction; evaluating forces here would rotate every spring once more.
@@ -318,7 +337,7 @@ void Simulation::step() {
     // The CPU time of a build less its messages (polled, so CPU time there is wall time).
     const double build_start = thread_cpu_time_s();
     double build_comm_s = 0;
-    collectively([&] { rebuild(build_comm_s, rekey); });
+    rebuild_collectively(build_comm_s, rekey);
     comm_s += build_comm_s;
     compute_s += std::max(0.0, thread_cpu_time_s() - build_start - build_comm_s);
   }

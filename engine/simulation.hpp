@@ -85,6 +85,9 @@ class Simulation {
   std::int64_t list_builds() const { return list_.builds(); }
   /// Heap bytes this rank holds for its particles, their contacts and the neighbour list.
   std::size_t memory_bytes() const;
+  /// Collective: the largest sum over ranks of the anonymous memory sampled at one list build
+  /// (or now), bytes: the run's peak, counting each particle once however the planes moved.
+  double peak_total_anonymous_bytes();
   /// Writes the contact springs, which live in the neighbour list between builds, back into
   /// the particles' histories, so that particles().history is current (for checkpoints).
   void store_history() const;
@@ -110,7 +113,13 @@ class Simulation {
   bool rekey_due() const;
   /// Migration, ghosts and lists anew; with `rekey`, new order keys (reproducible mode).
   void rebuild(double& comm_s, bool rekey);
-  void use_grid_of_my_box();
+  /// rebuild() on every rank, a failure on one stopping all; then the ranks' memory at the
+  /// build summed into peak_total_anonymous_bytes_.
+  void rebuild_collectively(double& comm_s, bool rekey);
+  void add_memory_sample();
+  /// Makes the cell grid (and wall index) anew when the particles have outgrown it or need
+  /// far less of it (grid_region).
+  void fit_grid_to_particles();
   /// Time spent waiting for the ghosts, s: wall time (communication) and the thread CPU time
   /// polled meanwhile (not compute).
   struct GhostWait {
@@ -136,7 +145,7 @@ class Simulation {
   Decomposition decomposition_;
   ParticleStore store_;
   std::vector<PolygonWall> walls_;
-  // Over my box and its halo; made anew when the box changes.
+  // Over this rank's particles and a margin (grid_region), not the whole box.
   std::optional<CellGrid> grid_;
   std::optional<WallIndex> wall_index_;
   std::optional<LocalityGrid> locality_;  // reproducible mode's order keys
@@ -147,6 +156,7 @@ class Simulation {
   std::unique_ptr<Integrator> integrator_;
   Exchange exchange_;
   LoadBalancer balancer_;
+  double peak_total_anonymous_bytes_ = 0;  // sums over ranks at one build, the largest
   std::vector<Observer*> observers_;
   std::int64_t step_ = 0;
   double time_s_ = 0;

@@ -68,8 +68,11 @@ void print_done(const grainflow::RunSummary& s) {
             << s.particle_steps_per_second << " particle-steps/s, " << s.list_builds
             << " neighbour-list builds" << std::endl;
   std::cout << std::setprecision(3) << "memory: " << s.bytes_per_particle
-            << " B per particle (anonymous memory at its peak less before the particles; peak RSS "
-            << s.peak_resident_bytes / 1e9 << " GB on " << s.ranks
+            << " B per particle (anonymous memory at its peak less before the particles";
+  if (s.ranks > 1)
+    std::cout << ", summed over ranks at one list build; " << s.bytes_per_particle_sum_of_ranks
+              << " B from each rank's own peak";
+  std::cout << "; peak RSS " << s.peak_resident_bytes / 1e9 << " GB on " << s.ranks
             << (s.ranks == 1 ? " rank, " : " ranks, ") << s.resident_before_particles_bytes / 1e9
             << " GB of it before the particles; engine arrays "
             << s.engine_bytes / std::max<double>(1, s.particles_final) << " B per particle)"

@@ -1,7 +1,9 @@
 // Linked cells against brute force: for every packing, the touching pairs found among the
 // CellGrid's candidate pairs are exactly the touching pairs of the O(N^2) search, and no
-// candidate pair is reported twice (in either order) or pairs a point with itself.
+// candidate pair is reported twice (in either order) or pairs a point with itself. And where a
+// rank's grid lies (grid_region): over its particles, made anew only when they outgrow it.
 #include "engine/cell_grid.hpp"
+#include "engine/grid_region.hpp"
 
 #include <gtest/gtest.h>
 
@@ -11,6 +13,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <iterator>
+#include <optional>
 #include <random>
 #include <string>
 #include <utility>
@@ -278,6 +281,42 @@ TEST(LinkedCellsVsBruteForce, ThinGridsAndRebinning) {
           grid, p, "box " + std::to_string(b) + ", " + std::to_string(n) + " points");
     }
   }
+}
+
+// The grid covers the particles and a margin within the domain, not the whole box, and is kept
+// while every particle is inside it and it is at most twice the size they need.
+TEST(GridRegion, FollowsTheParticlesNotTheBox) {
+  const Box domain{Vec3(-1, -1, -1), Vec3(1, 1, 1)};
+  const Box my_box{Vec3(-1, -1, 0), Vec3(1, 1, 1)};
+  const double cell = 0.01, margin = kGridMarginCells * cell;
+  std::vector<Vec3> x = {Vec3(0.1, 0.2, 0.3), Vec3(-0.1, 0.25, 0.5)};
+  const std::optional<Box> first = grid_region(x, std::nullopt, my_box, domain, cell);
+  ASSERT_TRUE(first);
+  EXPECT_TRUE(first->lo.isApprox(Vec3(-0.1 - margin, 0.2 - margin, 0.3 - margin)));
+  EXPECT_TRUE(first->hi.isApprox(Vec3(0.1 + margin, 0.25 + margin, 0.5 + margin)));
+  // Within the margin: kept.
+  x[0].x() += 0.5 * margin;
+  EXPECT_FALSE(grid_region(x, first, my_box, domain, cell));
+  // A particle past it: made anew, around the particles as they are now.
+  x[0].x() += margin;
+  const std::optional<Box> grown = grid_region(x, first, my_box, domain, cell);
+  ASSERT_TRUE(grown);
+  EXPECT_DOUBLE_EQ(grown->hi.x(), x[0].x() + margin);
+  // The particles need far less than the grid: made anew, smaller.
+  const std::vector<Vec3> one = {Vec3(0, 0.22, 0.4)};
+  const std::optional<Box> shrunk = grid_region(one, grown, my_box, domain, cell);
+  ASSERT_TRUE(shrunk);
+  EXPECT_LT((shrunk->hi - shrunk->lo).prod(), 0.5 * (grown->hi - grown->lo).prod());
+  // Never past the domain.
+  const std::vector<Vec3> corner = {Vec3(0.999, 0.999, 0.999)};
+  const std::optional<Box> clipped = grid_region(corner, std::nullopt, my_box, domain, cell);
+  ASSERT_TRUE(clipped);
+  EXPECT_EQ(clipped->hi, domain.hi);
+  // No particles: a small region at the box's low corner, holding at least a cell each way.
+  const std::optional<Box> empty = grid_region({}, std::nullopt, my_box, domain, cell);
+  ASSERT_TRUE(empty);
+  EXPECT_TRUE(((empty->hi - empty->lo).array() >= cell).all());
+  EXPECT_TRUE(((empty->lo.array() - my_box.lo.array()).abs() <= margin + 1e-12).all());
 }
 
 }  // namespace
