@@ -39,6 +39,7 @@ target_include_directories(grainflow_test_main PUBLIC ${CMAKE_CURRENT_SOURCE_DIR
 add_subdirectory(engine)
 add_subdirectory(cli)
 add_subdirectory(validation)
+add_subdirectory(figures)
 if(GRAINFLOW_INSITU)
   add_subdirectory(insitu)
 endif()
