@@ -100,19 +100,24 @@ def per_rank_figure(runs, column, scale, ylabel, title, path):
     plt.close(fig)
 
 
-def planes_figure(runs, path):
-    fig, ax = plt.subplots(figsize=(6.4, 4))
-    for name, run in runs:
-        for plane, values in run.planes().items():
-            ax.plot(run.times(), values, label=f"{name}: {plane}", lw=1)
+def save_single(fig, ax, ylabel, title, path):
+    """Labels, grid and legend of a one-panel figure against time; writes it to path."""
     ax.set_xlabel("simulated time (s)")
-    ax.set_ylabel("plane position (m)")
-    ax.set_title("decomposition planes")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend(fontsize="small")
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
+
+
+def planes_figure(runs, path):
+    fig, ax = plt.subplots(figsize=(6.4, 4))
+    for name, run in runs:
+        for plane, values in run.planes().items():
+            ax.plot(run.times(), values, label=f"{name}: {plane}", lw=1)
+    save_single(fig, ax, "plane position (m)", "decomposition planes", path)
 
 
 def discharge_figure(runs, path):
@@ -131,14 +136,7 @@ def discharge_figure(runs, path):
             t0, m0 = t[0], m[0]
             ax.plot([t0, t[-1]], [m0, m0 + rate * (t[-1] - t0)], "k--",
                     label=f"Beverloo, {rate:.3g} kg/s", lw=1)
-    ax.set_xlabel("simulated time (s)")
-    ax.set_ylabel("mass below the orifice plane (kg)")
-    ax.set_title("discharge")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize="small")
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    save_single(fig, ax, "mass below the orifice plane (kg)", "discharge", path)
 
 
 def main(argv):
