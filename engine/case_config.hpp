@@ -145,6 +145,9 @@ struct InsituConfig {
   std::optional<double> interval_s;            ///< simulated seconds between Catalyst calls
   std::optional<std::int64_t> interval_steps;  ///< or steps; exactly one of the two is set
   std::array<int, 2> image_size{1280, 720};    ///< pixels, width and height, for rendered images
+  /// Extra calls at these simulated seconds after the gate opens, ascending (the paper's
+  /// snapshots: 0.2, 0.7, 1.2 s), each at the first step at or after it; needs [filling].
+  std::vector<double> times_after_opening_s;
 };
 
 /// The [neighbours] table: the Verlet list's skin.

@@ -488,7 +488,31 @@ InsituConfig read_insitu(const TableReader& t, double time_step_s) {
     for (std::size_t k = 0; k < 2; ++k)
       in.image_size[k] = static_cast<int>(Integer{16, 16384}.read(sf.element(k)));
   }
+  if (t.find("times_after_opening")) {
+    const Field tf = t.field("times_after_opening");
+    const Duration after{time_step_s, true};
+    require_array(tf, "an array of ascending times after the gate opens, each " + after.expected(),
+                  1, std::numeric_limits<std::size_t>::max());
+    for (std::size_t k = 0; k < tf.value.as_array().size(); ++k) {
+      const double at_s = after.read(tf.element(k));
+      if (!in.times_after_opening_s.empty() && at_s <= in.times_after_opening_s.back())
+        tf.element(k).expected("a time later than the one before it", num(at_s));
+      in.times_after_opening_s.push_back(at_s);
+    }
+  }
   return in;
+}
+
+/// insitu.times_after_opening counts from the gate's opening, so it needs a [filling] whose
+/// discharge reaches the last of them.
+void check_insitu_times(const TableReader& insitu, const CaseConfig& c) {
+  const std::vector<double>& times = c.insitu->times_after_opening_s;
+  if (times.empty()) return;
+  const Field f = insitu.field("times_after_opening");
+  if (!c.filling) f.fail("counts from the gate's opening, so the case needs a [filling] table");
+  if (times.back() > c.filling->discharge_time_s)
+    f.fail("the last time, " + num(times.back()) + " s, is after the run ends (" +
+           "filling.discharge_time = " + num(c.filling->discharge_time_s) + " s)");
 }
 
 /// Refuses a time step above the Rayleigh bound of the smallest particle, unless allowed.
@@ -656,15 +680,16 @@ CaseConfig read_case_file(const std::filesystem::path& path) {
           "discharge",
           {"plane_z", "orifice_side", "orifice_diameter", "interval", "packing_fraction"}))
     c.discharge = read_discharge(*discharge, c);
-  if (const auto insitu =
-          top.optional_table("insitu", {"pipelines", "interval", "interval_steps", "image_size"}))
-    c.insitu = read_insitu(*insitu, c.time_step_s);
+  const std::optional<TableReader> insitu = top.optional_table(
+      "insitu", {"pipelines", "interval", "interval_steps", "image_size", "times_after_opening"});
+  if (insitu) c.insitu = read_insitu(*insitu, c.time_step_s);
   c.walls = read_walls(top);
   if (filling) {
     c.filling = read_filling(*filling, c.time_step_s);
     check_gate(*filling, c);
     c.end_time_s = c.filling->max_time_s + c.filling->open_delay_s + c.filling->discharge_time_s;
   }
+  if (insitu) check_insitu_times(*insitu, c);
   check_time_step(time, c);
   return c;
 }

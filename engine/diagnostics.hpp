@@ -16,9 +16,11 @@ double imbalance_of(std::span<const double> per_rank_times);
 
 /// Time series of the load balance, one CSV row per sample, for the docs' plots. Rows are
 /// written at on_start, every `interval_s` simulated seconds after it, and at on_finish unless
-/// the last step was just sampled. Each row holds the totals, the interior planes and, per rank,
-/// particles, contacts and the mean compute and communication time per step since the previous
-/// row. Every rank must call it (samples gather to rank 0); only rank 0 writes `file`.
+/// the last step was just sampled. Each row holds the totals, the list builds per step, the
+/// interior planes and, per rank, particles, contacts, the mean compute and communication time
+/// per step since the previous row, ghosts, and the point-to-point messages and bytes sent per
+/// step since the previous row (the scaling model's inputs). Every rank must call it (samples
+/// gather to rank 0); only rank 0 writes `file`.
 class DiagnosticsCsv : public Observer {
  public:
   DiagnosticsCsv(std::filesystem::path file, double interval_s);
@@ -31,8 +33,12 @@ class DiagnosticsCsv : public Observer {
  private:
   void write_header(const SimulationView& v, int ranks);
   void sample(const SimulationView& v);
-  void write_row(const SimulationView& v, int ranks, const std::vector<std::int64_t>& all_counts,
-                 const std::vector<double>& all_times);
+  // Per rank: particles, contacts, ghosts; and window means per step: compute s, comm s,
+  // messages, bytes.
+  static constexpr int kCounts = 3;
+  static constexpr int kMeans = 4;
+  void write_row(const SimulationView& v, int ranks, double builds_per_step,
+                 const std::vector<std::int64_t>& all_counts, const std::vector<double>& all_means);
 
   OutputFile out_;  // written by rank 0
   double interval_s_;
@@ -42,6 +48,8 @@ class DiagnosticsCsv : public Observer {
   double window_compute_s_ = 0;
   double window_comm_s_ = 0;
   std::int64_t window_steps_ = 0;
+  MessageTally window_start_;       // traffic at the last row
+  std::int64_t window_builds_ = 0;  // list builds at the last row
 };
 
 }  // namespace grainflow

@@ -163,8 +163,8 @@ void Exchange::post_faces(int low, int high, int tag, std::span<std::byte> recv_
   };
   if (low >= 0) irecv(recv_low, low, tag);
   if (high >= 0) irecv(recv_high, high, tag + 1);
-  if (low >= 0) post_send(send_low, low, tag + 1);
-  if (high >= 0) post_send(send_high, high, tag);
+  if (low >= 0) post_send(send_low, low, tag + 1, traffic_.ghost_build);
+  if (high >= 0) post_send(send_high, high, tag, traffic_.ghost_build);
 }
 
 void Exchange::post_receive(void* buf, int count, MPI_Datatype type, int source, int tag) {
@@ -172,7 +172,9 @@ void Exchange::post_receive(void* buf, int count, MPI_Datatype type, int source,
   MPI_Irecv(buf, count, type, source, tag, comm_, &r);
 }
 
-void Exchange::post_send(std::span<const std::byte> buf, int target, int tag) {
+void Exchange::post_send(std::span<const std::byte> buf, int target, int tag, MessageTally& tally) {
+  ++tally.messages;
+  tally.bytes += static_cast<std::int64_t>(buf.size());
   MPI_Request& r = requests_.emplace_back();
   MPI_Isend(buf.data(), message_count(buf.size()), MPI_BYTE, target, tag, comm_, &r);
 }
@@ -231,7 +233,8 @@ std::int64_t Exchange::migrate(ParticleStore& p, const Decomposition& d) {
   for (std::size_t r = 0; r < ranks; ++r) {
     const std::size_t bytes = send_offset_[r + 1] - send_offset_[r];
     if (bytes == 0) continue;
-    post_send(std::span(send_.data() + send_offset_[r], bytes), static_cast<int>(r), kTagMigrate);
+    post_send(std::span(send_.data() + send_offset_[r], bytes), static_cast<int>(r), kTagMigrate,
+              traffic_.migration);
   }
   // The departed are already packed: compact while the messages travel.
   p.remove_locals(keep);
@@ -365,8 +368,8 @@ void Exchange::post_update_round(const ParticleStore& p, const FaceRound& round)
   };
   if (round.low >= 0) irecv(round.recv_low_slots, round.low, tag);
   if (round.high >= 0) irecv(round.recv_high_slots, round.high, tag + 1);
-  if (round.low >= 0) post_send(send_low_, round.low, tag + 1);
-  if (round.high >= 0) post_send(send_high_, round.high, tag);
+  if (round.low >= 0) post_send(send_low_, round.low, tag + 1, traffic_.ghost_update);
+  if (round.high >= 0) post_send(send_high_, round.high, tag, traffic_.ghost_update);
 }
 
 }  // namespace grainflow

@@ -13,6 +13,22 @@
 
 namespace grainflow {
 
+/// Point-to-point messages sent and their bytes.
+struct MessageTally {
+  std::int64_t messages = 0;
+  std::int64_t bytes = 0;
+};
+
+/// What this rank has sent since the start, by kind: the measured input of the scaling model
+/// (diagnostics.csv, docs/figures/make_figures.py).
+struct ExchangeTraffic {
+  MessageTally migration, ghost_build, ghost_update;
+  MessageTally total() const {
+    return {migration.messages + ghost_build.messages + ghost_update.messages,
+            migration.bytes + ghost_build.bytes + ghost_update.bytes};
+  }
+};
+
 /// Owns the message buffers, reused from step to step, and the ghost lists: which locals and
 /// ghosts went to which face neighbour at the last ghost build, and where their copies landed.
 class Exchange {
@@ -50,6 +66,8 @@ class Exchange {
   void start_ghost_update(ParticleStore& p);
   void finish_ghost_update(ParticleStore& p);
 
+  const ExchangeTraffic& traffic() const { return traffic_; }
+
  private:
   /// One axis of the ghost build: the indices sent down (low) and up (high), and the ghosts
   /// received from below and above, [first, first + n_low) then n_high more. An update's
@@ -69,7 +87,8 @@ class Exchange {
                   std::span<std::byte> recv_high, std::span<const std::byte> send_low,
                   std::span<const std::byte> send_high);
   void post_receive(void* buf, int count, MPI_Datatype type, int source, int tag);
-  void post_send(std::span<const std::byte> buf, int target, int tag);
+  /// Posts the send and adds it to `tally`.
+  void post_send(std::span<const std::byte> buf, int target, int tag, MessageTally& tally);
   void wait_all();
   void build_round(ParticleStore& p, FaceRound& round, const Box& box, double cutoff_m);
   void post_update_round(const ParticleStore& p, const FaceRound& round);
@@ -80,6 +99,7 @@ class Exchange {
   int rank_ = 0;
   int size_ = 1;
   std::vector<MPI_Request> requests_;
+  ExchangeTraffic traffic_;
 
   // Migration: one buffer each way, grouped by rank; per rank (bytes, particles) pairs.
   std::vector<std::int64_t> send_meta_, recv_meta_;

@@ -2,6 +2,7 @@
 // The read-only view of the simulation that later layers (diagnostics, Catalyst) observe.
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <vector>
 
 #include <mpi.h>
@@ -9,6 +10,7 @@
 #include "engine/case_config.hpp"
 #include "engine/contact_forces.hpp"
 #include "engine/decomposition.hpp"
+#include "engine/exchange.hpp"
 #include "engine/particle_store.hpp"
 #include "engine/walls.hpp"
 
@@ -32,6 +34,10 @@ struct SimulationView {
   /// Makes particles.history current (the springs live in the neighbour list between builds);
   /// call it before reading the history, as checkpoints do.
   std::function<void()> store_history;
+  /// When the gate opens (schedule_gate_removal); absent before it is scheduled or without one.
+  std::optional<double> gate_open_time_s;
+  ExchangeTraffic traffic;   ///< this rank's messages sent so far
+  std::int64_t list_builds;  ///< neighbour-list builds so far (the same on every rank)
 };
 
 /// Hooks called by the time loop on every rank; an observer chooses its own cadence.

@@ -396,6 +396,7 @@ int Simulation::schedule_gate_removal(const std::string& gate, double at_s) {
     w.set_remove_at_s(at_s);
     ++count;
   }
+  if (count > 0) gate_open_time_s_ = at_s;
   return count;
 }
 
@@ -482,7 +483,10 @@ SimulationView Simulation::view() const {
                         balancer_.rebalances(),
                         balancer_.imbalance(),
                         comm_,
-                        [this] { store_history(); }};
+                        [this] { store_history(); },
+                        gate_open_time_s_,
+                        exchange_.traffic(),
+                        list_builds()};
 }
 
 double Simulation::kinetic_energy_j() const {

@@ -163,6 +163,7 @@ class Simulation {
   std::int64_t last_resort_step_ = 0;
   std::string pending_failure_;  // this rank's failure in the last force evaluation
   ContactCounts last_contacts_;
+  std::optional<double> gate_open_time_s_;  // schedule_gate_removal's time, for observers
   double last_compute_time_s_ = 0;
   double last_comm_time_s_ = 0;
   bool started_ = false;

@@ -104,6 +104,19 @@ void note_failure(CallFailure& first, std::size_t i, const ScriptCallErrors& e) 
   first = {static_cast<int>(i), e.script.empty(), e.script.empty() ? e.write : e.script};
 }
 
+// True when this step reached the next of `times` after the gate's opening. Times passed before
+// the run started (a restart) or at its start (on_start's own call) are skipped.
+bool reached_time_after_opening(const std::vector<double>& times, const SimulationView& v,
+                                double start_time_s, std::size_t& next) {
+  if (!v.gate_open_time_s) return false;
+  bool due = false;
+  while (next < times.size() && *v.gate_open_time_s + times[next] <= v.time_s + 1e-12) {
+    due = due || *v.gate_open_time_s + times[next] > start_time_s + 1e-12;
+    ++next;
+  }
+  return due;
+}
+
 }  // namespace
 
 /// One pipeline script and what it cost.
@@ -159,6 +172,8 @@ struct CatalystAdaptor::Impl {
   double next_s = 0;
   std::int64_t next_step = 0;
   std::int64_t last_step = -1;
+  double start_time_s = 0;
+  std::size_t next_opening_time = 0;  // into insitu.times_after_opening_s
   // This rank's time since the previous output, for the boxes' load.
   double window_compute_s = 0;
   double window_comm_s = 0;
@@ -500,6 +515,7 @@ void CatalystAdaptor::on_start(const SimulationView& v) {
   Impl& m = *impl_;
   if (m.insitu.interval_s) m.next_s = v.time_s + *m.insitu.interval_s;
   if (m.insitu.interval_steps) m.next_step = v.step + *m.insitu.interval_steps;
+  m.start_time_s = v.time_s;
   m.output(v, false);
 }
 
@@ -517,6 +533,9 @@ void CatalystAdaptor::on_step(const SimulationView& v) {
     due = v.step >= m.next_step;
     while (m.next_step <= v.step) m.next_step += *m.insitu.interval_steps;
   }
+  if (reached_time_after_opening(m.insitu.times_after_opening_s, v, m.start_time_s,
+                                 m.next_opening_time))
+    due = true;
   if (due) m.output(v, false);
 }
 

@@ -14,11 +14,11 @@ namespace grainflow::insitu {
 
 /// Runs the case's Catalyst pipelines (built-ins from pipelines/ or the user's scripts, legacy
 /// or version 2) on the channels "particles", "boxes" and "walls" at on_start, every
-/// insitu.interval (or interval_steps) after it, and at on_finish. Images go to
-/// OUTPUT/images/<pipeline>/, extracts to OUTPUT/extracts/; the scripts learn both through the
-/// environment (GRAINFLOW_OUTPUT_DIR, GRAINFLOW_IMAGE_SIZE). At on_finish it finalises Catalyst,
-/// assembles MP4s with ffmpeg when it can, logs the in-situ share of the wall time and writes
-/// OUTPUT/insitu.json. Every rank must construct and call it (it is collective over comm).
+/// insitu.interval (or interval_steps) after it, at insitu.times_after_opening, and at on_finish.
+/// Images go to OUTPUT/images/<pipeline>/, extracts to OUTPUT/extracts/; the scripts learn both
+/// through the environment (GRAINFLOW_OUTPUT_DIR, GRAINFLOW_IMAGE_SIZE). At on_finish it finalises
+/// Catalyst, assembles MP4s with ffmpeg when it can, logs the in-situ share of the wall time and
+/// writes OUTPUT/insitu.json. Every rank must construct and call it (it is collective over comm).
 class CatalystAdaptor : public Observer {
  public:
   /// Sets up off-screen rendering (starting Xvfb where needed), Catalyst with a duplicate of

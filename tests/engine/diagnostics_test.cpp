@@ -46,7 +46,19 @@ struct Fixture {
                           rebalances,
                           1.0,
                           MPI_COMM_WORLD,
-                          {}};
+                          {},
+                          std::nullopt,
+                          traffic_at(step),
+                          step / 5};
+  }
+
+  /// Sent traffic growing by 2 messages and 100 bytes a step (updates) plus a migration at
+  /// step 3.
+  static ExchangeTraffic traffic_at(std::int64_t step) {
+    ExchangeTraffic t;
+    t.ghost_update = {2 * step, 100 * step};
+    if (step >= 3) t.migration = {1, 640};
+    return t;
   }
 
   /// on_start, steps 1..steps with the given per-step times, then on_finish.
@@ -88,8 +100,20 @@ TEST(DiagnosticsCsv, HeaderAndOneRowPerInterval) {
   f.run(csv, 100, compute, comm);
 
   const auto rows = read_csv(file);
-  const Row header{"step",       "time_s",      "particles",  "contacts",    "imbalance",
-                   "rebalances", "particles_0", "contacts_0", "compute_s_0", "comm_s_0"};
+  const Row header{"step",
+                   "time_s",
+                   "particles",
+                   "contacts",
+                   "imbalance",
+                   "rebalances",
+                   "list_builds_per_step",
+                   "particles_0",
+                   "contacts_0",
+                   "compute_s_0",
+                   "comm_s_0",
+                   "ghosts_0",
+                   "messages_0",
+                   "message_bytes_0"};
   ASSERT_FALSE(rows.empty());
   EXPECT_EQ(rows[0], header);
   // The start row and one every 10 steps; step 100 was sampled, so on_finish adds none.
@@ -104,8 +128,8 @@ TEST(DiagnosticsCsv, HeaderAndOneRowPerInterval) {
     EXPECT_EQ(std::stoll(r[3]), 9);
     EXPECT_DOUBLE_EQ(std::stod(r[4]), 1.0);  // one rank
     EXPECT_EQ(std::stoll(r[5]), 4);
-    EXPECT_EQ(std::stoll(r[6]), 3);
-    EXPECT_EQ(std::stoll(r[7]), 9);
+    EXPECT_EQ(std::stoll(r[7]), 3);
+    EXPECT_EQ(std::stoll(r[8]), 9);
     double compute_mean = 0, comm_mean = 0;  // 0 for the start row: no steps yet
     if (k > 0) {
       for (std::int64_t s = step - 9; s <= step; ++s) {
@@ -113,8 +137,29 @@ TEST(DiagnosticsCsv, HeaderAndOneRowPerInterval) {
         comm_mean += comm(s) / 10;
       }
     }
-    EXPECT_NEAR(std::stod(r[8]), compute_mean, 1e-8 * (compute_mean + 1e-12)) << "row " << k;
-    EXPECT_NEAR(std::stod(r[9]), comm_mean, 1e-8 * (comm_mean + 1e-12)) << "row " << k;
+    EXPECT_NEAR(std::stod(r[9]), compute_mean, 1e-8 * (compute_mean + 1e-12)) << "row " << k;
+    EXPECT_NEAR(std::stod(r[10]), comm_mean, 1e-8 * (comm_mean + 1e-12)) << "row " << k;
+  }
+}
+
+TEST(DiagnosticsCsv, GhostsMessagesAndBuildsPerStep) {
+  const auto file = temp_file("diagnostics_traffic.csv");
+  Fixture f;
+  DiagnosticsCsv csv(file, 0.1);
+  f.run(
+      csv, 30, [](std::int64_t) { return 1e-3; }, [](std::int64_t) { return 1e-4; });
+  const auto rows = read_csv(file);
+  ASSERT_EQ(rows.size(), 1u + 1u + 3u);
+  // The start row has no window; then 10 steps a row, builds at every fifth step.
+  EXPECT_DOUBLE_EQ(std::stod(rows[1][6]), 0.0);
+  EXPECT_DOUBLE_EQ(std::stod(rows[1][12]), 0.0);
+  for (std::size_t k = 2; k < rows.size(); ++k) {
+    EXPECT_DOUBLE_EQ(std::stod(rows[k][6]), 0.2) << "row " << k;
+    EXPECT_EQ(std::stoll(rows[k][11]), 0) << "no ghosts on one rank";
+    // The first window holds the migration: one message of 640 bytes more.
+    const double extra_messages = k == 2 ? 0.1 : 0.0, extra_bytes = k == 2 ? 64.0 : 0.0;
+    EXPECT_DOUBLE_EQ(std::stod(rows[k][12]), 2.0 + extra_messages) << "row " << k;
+    EXPECT_DOUBLE_EQ(std::stod(rows[k][13]), 100.0 + extra_bytes) << "row " << k;
   }
 }
 
@@ -127,7 +172,7 @@ TEST(DiagnosticsCsv, FinishWritesAnUnsampledLastStep) {
   const auto rows = read_csv(file);
   ASSERT_EQ(rows.size(), 1u + 1u + 10u + 1u);
   EXPECT_EQ(std::stoll(rows.back()[0]), 105);
-  EXPECT_NEAR(std::stod(rows.back()[8]), 3e-3, 1e-12);  // window of steps 101..105
+  EXPECT_NEAR(std::stod(rows.back()[9]), 3e-3, 1e-12);  // window of steps 101..105
   // A second on_finish at the same step (run_until called again with nothing to do) adds none.
   csv.on_finish(f.view(105, 3e-3, 0.0));
   EXPECT_EQ(read_csv(file).size(), rows.size());
@@ -143,13 +188,13 @@ TEST(DiagnosticsCsv, InteriorPlanesOfSplitAxes) {
       csv, 10, [](std::int64_t) { return 1e-3; }, [](std::int64_t) { return 1e-4; });
   const auto rows = read_csv(file);
   ASSERT_EQ(rows.size(), 3u);
-  const Row planes_header(rows[0].begin() + 6, rows[0].begin() + 9);
+  const Row planes_header(rows[0].begin() + 7, rows[0].begin() + 10);
   EXPECT_EQ(planes_header, (Row{"plane_x_1", "plane_z_1", "plane_z_2"}));
-  EXPECT_EQ(rows[0][9], "particles_0");
+  EXPECT_EQ(rows[0][10], "particles_0");
   for (std::size_t k = 1; k < rows.size(); ++k) {
-    EXPECT_DOUBLE_EQ(std::stod(rows[k][6]), 0.03);
-    EXPECT_DOUBLE_EQ(std::stod(rows[k][7]), -0.05);
-    EXPECT_DOUBLE_EQ(std::stod(rows[k][8]), 0.02);
+    EXPECT_DOUBLE_EQ(std::stod(rows[k][7]), 0.03);
+    EXPECT_DOUBLE_EQ(std::stod(rows[k][8]), -0.05);
+    EXPECT_DOUBLE_EQ(std::stod(rows[k][9]), 0.02);
   }
 }
 

@@ -94,7 +94,10 @@ struct World {
                           0,
                           1.0,
                           MPI_COMM_WORLD,
-                          {}};
+                          {},
+                          std::nullopt,
+                          ExchangeTraffic{},
+                          0};
   }
 
   /// on_start at step 0, on_step for 1..steps, then on_finish.

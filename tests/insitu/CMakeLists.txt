@@ -69,10 +69,11 @@ if(TARGET grainflow)
   set(insitu_case ${PROJECT_SOURCE_DIR}/tests/data/insitu_cases/tiny_hopper.toml)
 
   # grainflow_insitu_test(NAME NP n MODE mode INSITU "key = value|..." [STEPS_PER_CALL k]
-  #                       [SCRIPT path] [LINE n]): one run_insitu_case.cmake run (see its
-  #                       header).
+  #                       [SCRIPT path] [LINE n] [OPENING_TIMES "t1 t2 ..."]): one
+  #                       run_insitu_case.cmake run (see its header).
   function(grainflow_insitu_test name)
-    cmake_parse_arguments(ARG "" "NP;MODE;INSITU;STEPS_PER_CALL;SCRIPT;LINE" "" ${ARGN})
+    cmake_parse_arguments(ARG "" "NP;MODE;INSITU;STEPS_PER_CALL;SCRIPT;LINE;OPENING_TIMES" ""
+      ${ARGN})
     add_test(NAME ${name}
       COMMAND ${CMAKE_COMMAND}
         -DMODE=${ARG_MODE}
@@ -84,6 +85,8 @@ if(TARGET grainflow)
         -DSTEPS_PER_CALL=${ARG_STEPS_PER_CALL}
         -DSCRIPT=${ARG_SCRIPT}
         -DLINE=${ARG_LINE}
+        "-DOPENING_TIMES=${ARG_OPENING_TIMES}"
+        -DTIME_STEP=3.0e-5
         -DOUT=${CMAKE_CURRENT_BINARY_DIR}/${name}_out
         -DNP=${ARG_NP}
         -DMPIEXEC=${grainflow_mpiexec_command}
@@ -133,6 +136,10 @@ if(TARGET grainflow)
   # In-situ output leaves the physics alone.
   grainflow_insitu_test(insitu_physics_unchanged NP 2 MODE identical
     INSITU "pipelines = [\"layers\", \"extracts\"]|interval_steps = 2000|image_size = [320, 240]")
+  # Images at given times after the gate opens (the paper's snapshots), besides the cadence.
+  grainflow_insitu_test(insitu_times_after_opening NP 2 MODE opening_times STEPS_PER_CALL 4000
+    OPENING_TIMES "0.02 0.05"
+    INSITU "pipelines = [\"layers\"]|interval_steps = 4000|times_after_opening = [0.02, 0.05]|image_size = [320, 240]")
   # No DISPLAY: grainflow starts (and stops) an Xvfb of its own, or says that it cannot.
   grainflow_insitu_test(insitu_starts_own_xvfb NP 2 MODE own_xvfb
     INSITU "pipelines = [\"layers\"]|interval_steps = 3000|image_size = [320, 240]")

@@ -10,6 +10,7 @@
 #   OUT         output directory (emptied first);  NP  ranks;  MPIEXEC  "mpiexec --oversubscribe"
 #   BACKEND     X, OSMesa or EGL;  XVFB_RUN  xvfb-run (may be empty)
 #   LAYERS      the case's layer count;  PARTICLES  its particle count
+#   TIME_STEP   the case's time.step, s;  OPENING_TIMES  for MODE opening_times (below)
 #   DIAMETER    "DMIN DMAX";  DOMAIN  "XMIN YMIN ZMIN XMAX YMAX ZMAX" (the case's, for extracts)
 #   SCRIPT      for MODE error: the broken script the message must name
 #   LINE        for MODE error, optional: the script's line the message must name
@@ -28,6 +29,9 @@
 #   own_xvfb   no DISPLAY and no xvfb-run: grainflow starts its own Xvfb, renders, and the server
 #              is gone once the run has ended
 #   no_xvfb    no DISPLAY and no Xvfb on PATH: refused with exit code 2 and a message saying so
+#   opening_times  INSITU with times_after_opening = [OPENING_TIMES] (space-separated here): the
+#              layers images are at step 0, every STEPS_PER_CALL, the first step at or after the
+#              gate's opening plus each time, and the last step (check_opening_times.py)
 cmake_minimum_required(VERSION 3.25)
 
 foreach(var MODE GRAINFLOW BASE_CASE OUT NP MPIEXEC BACKEND)
@@ -361,6 +365,19 @@ elseif(MODE STREQUAL "own_xvfb")
   endif()
   message(STATUS "rendered through its own Xvfb :${display}, which is gone after the run")
 
+elseif(MODE STREQUAL "opening_times")
+  write_case(run "${INSITU}")
+  run_case(run xvfb)
+  require_success(run)
+  separate_arguments(opening_times UNIX_COMMAND "${OPENING_TIMES}")
+  execute_process(
+    COMMAND "${PVPYTHON}" "${CMAKE_CURRENT_LIST_DIR}/check_opening_times.py" "${OUT}/run" layers
+            ${TIME_STEP} ${STEPS_PER_CALL} ${opening_times}
+    RESULT_VARIABLE check_result OUTPUT_VARIABLE check_output ERROR_VARIABLE check_output)
+  message(STATUS "${check_output}")
+  if(NOT check_result STREQUAL "0")
+    message(FATAL_ERROR "the images are not at the times after opening")
+  endif()
 elseif(MODE STREQUAL "no_xvfb")
   if(NOT BACKEND STREQUAL "X")
     message(STATUS "this ParaView renders without X (${BACKEND}): no X server needed")
