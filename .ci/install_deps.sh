@@ -8,8 +8,8 @@ packages=(
   libopenmpi-dev openmpi-bin libeigen3-dev libhdf5-openmpi-dev libtoml11-dev libcli11-dev
   # tests
   libgtest-dev googletest
-  # figures (docs/figures/make_figures.py and its test)
-  python3-matplotlib python3-numpy
+  # figures (docs/figures/make_figures.py, speedup.py and their tests)
+  python3-matplotlib python3-numpy python3-h5py python3-scipy
   # in situ: ParaView 5.11 (legacy Catalyst) and the -dev packages its CMake config needs
   paraview paraview-dev python3-paraview libboost-dev
   libutfcpp-dev liblz4-dev libdouble-conversion-dev libfreetype-dev libx11-dev libglew-dev
