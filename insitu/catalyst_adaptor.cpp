@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cstdlib>
 #include <iomanip>
+#include <limits>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -102,6 +103,24 @@ struct CallFailure {
 void note_failure(CallFailure& first, std::size_t i, const ScriptCallErrors& e) {
   if (first.pipeline >= 0 || (e.script.empty() && e.write.empty())) return;
   first = {static_cast<int>(i), e.script.empty(), e.script.empty() ? e.write : e.script};
+}
+
+// The locals' mass below the discharge plane and their bounding box, into `load`.
+void summarise_grains(const SimulationView& v, RankLoad& load) {
+  const ParticleStore& p = v.particles;
+  load.mass_below_kg = 0;
+  for (int k = 0; k < 3; ++k) {
+    load.grains_lo[k] = std::numeric_limits<double>::infinity();
+    load.grains_hi[k] = -std::numeric_limits<double>::infinity();
+  }
+  for (std::size_t i = 0; i < p.n_local(); ++i) {
+    if (v.config.discharge && p.x[i].z() < v.config.discharge->plane_z_m)
+      load.mass_below_kg += p.mass_kg(i);
+    for (int k = 0; k < 3; ++k) {
+      load.grains_lo[k] = std::min(load.grains_lo[k], p.x[i][k]);
+      load.grains_hi[k] = std::max(load.grains_hi[k], p.x[i][k]);
+    }
+  }
 }
 
 // True when this step reached the next of `times` after the gate's opening. Times passed before
@@ -303,6 +322,7 @@ void CatalystAdaptor::Impl::output(const SimulationView& v, bool force) {
   }
   mine.particles = static_cast<double>(v.particles.n_local());
   mine.contacts = static_cast<double>(v.contacts.particle_pairs + v.contacts.wall);
+  summarise_grains(v, mine);
   const double steps = static_cast<double>(window_steps);
   mine.compute_time_s = window_steps > 0 ? window_compute_s / steps : v.compute_time_s;
   mine.comm_time_s = window_steps > 0 ? window_comm_s / steps : v.comm_time_s;
@@ -313,9 +333,8 @@ void CatalystAdaptor::Impl::output(const SimulationView& v, bool force) {
   static_assert(sizeof(RankLoad) == kDoubles * sizeof(double));
   std::vector<RankLoad> loads(static_cast<std::size_t>(ranks));
   MPI_Allgather(&mine, kDoubles, MPI_DOUBLE, loads.data(), kDoubles, MPI_DOUBLE, comm);
-  double total = 0;
-  for (const RankLoad& l : loads) total += l.particles;
-  if (total == 0) {
+  const ParticleTotals totals = totals_of(loads);
+  if (totals.particles == 0) {
     // Empty ranks are fine, but ParaView 5.11 aborts compositing a render with no point on
     // any rank (see DESIGN.md); every rank skips alike.
     if (rank == 0 && skipped_empty == 0)
@@ -330,7 +349,7 @@ void CatalystAdaptor::Impl::output(const SimulationView& v, bool force) {
   description->SetTimeData(v.time_s, static_cast<vtkIdType>(v.step));
   if (force) description->ForceOutputOn();
   const std::pair<const char*, vtkSmartPointer<vtkPolyData>> channels[] = {
-      {kParticlesChannel, particles_dataset(v, rank, static_cast<std::int64_t>(total), cells)},
+      {kParticlesChannel, particles_dataset(v, rank, totals, cells)},
       {kBoxesChannel, boxes_dataset(v, rank, loads)},
       {kWallsChannel, walls_dataset(v, rank)}};
   for (const auto& [name, data] : channels) {

@@ -1,5 +1,6 @@
 #include "insitu/catalyst_channels.hpp"
 
+#include <algorithm>
 #include <initializer_list>
 #include <limits>
 #include <numeric>
@@ -81,8 +82,26 @@ void VertexCells::cells_for(vtkIdType n, vtkSmartPointer<vtkIdTypeArray>& offset
       borrow<vtkIdTypeArray>("connectivity", iota_.data(), static_cast<std::size_t>(n), 1);
 }
 
+ParticleTotals totals_of(std::span<const RankLoad> loads) {
+  ParticleTotals t;
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  for (int k = 0; k < 3; ++k) {
+    t.bounds[2 * k] = kInf;
+    t.bounds[2 * k + 1] = -kInf;
+  }
+  for (const RankLoad& l : loads) {
+    t.particles += static_cast<std::int64_t>(l.particles);
+    t.mass_below_kg += l.mass_below_kg;
+    for (int k = 0; k < 3; ++k) {
+      t.bounds[2 * k] = std::min(t.bounds[2 * k], l.grains_lo[k]);
+      t.bounds[2 * k + 1] = std::max(t.bounds[2 * k + 1], l.grains_hi[k]);
+    }
+  }
+  return t;
+}
+
 vtkSmartPointer<vtkPolyData> particles_dataset(const SimulationView& v, int rank,
-                                               std::int64_t particles_total, VertexCells& cells) {
+                                               const ParticleTotals& totals, VertexCells& cells) {
   const ParticleStore& p = v.particles;
   const std::size_t n = p.n_local();
   auto d = vtkSmartPointer<vtkPolyData>::New();
@@ -115,7 +134,13 @@ vtkSmartPointer<vtkPolyData> particles_dataset(const SimulationView& v, int rank
   add_field<vtkDoubleArray, double>(
       d, "diameter_range_m",
       {v.config.particles.diameter_min_m, v.config.particles.diameter_max_m});
-  add_field<vtkTypeInt64Array, vtkTypeInt64>(d, "particles_total", {particles_total});
+  add_field<vtkTypeInt64Array, vtkTypeInt64>(d, "particles_total", {totals.particles});
+  const std::array<double, 6>& b = totals.bounds;
+  add_field<vtkDoubleArray, double>(d, "particles_bounds", {b[0], b[1], b[2], b[3], b[4], b[5]});
+  if (v.config.discharge)
+    add_field<vtkDoubleArray, double>(d, "discharged_mass_kg", {totals.mass_below_kg});
+  if (v.gate_open_time_s)
+    add_field<vtkDoubleArray, double>(d, "gate_open_time_s", {*v.gate_open_time_s});
   return d;
 }
 

@@ -27,7 +27,20 @@ struct RankLoad {
   double contacts;        ///< particle-particle and wall contacts of its locals
   double compute_time_s;  ///< mean compute time per step since the previous output
   double comm_time_s;     ///< mean communication time per step since the previous output
+  double mass_below_kg;   ///< locals' mass below the discharge plane (0 without [discharge])
+  double grains_lo[3];    ///< the locals' bounding box (+inf, -inf when it has none)
+  double grains_hi[3];
 };
+
+/// The sums over ranks the particles channel carries as field data.
+struct ParticleTotals {
+  std::int64_t particles = 0;
+  double mass_below_kg = 0;
+  std::array<double, 6> bounds{};  ///< xmin xmax ymin ymax zmin zmax of all particle centres
+};
+
+/// The totals of the gathered loads.
+ParticleTotals totals_of(std::span<const RankLoad> loads);
 
 /// Vertex cells 0..n-1 over a shared, growing index buffer, so that the particles' cells are
 /// not rebuilt each output. The buffer must outlive the datasets handed out.
@@ -45,9 +58,10 @@ class VertexCells {
 /// point to the engine's arrays without copying (valid until the engine next changes them: hand
 /// the dataset to Catalyst and drop it before the next step); layer, contacts and id too; rank
 /// is filled. Field data: step, time_s, layer_count, diameter_range_m (the case's smallest and
-/// largest diameter), particles_total.
+/// largest diameter), particles_total, particles_bounds (all ranks' centres), and, when the case
+/// has them, discharged_mass_kg (below the discharge plane) and gate_open_time_s.
 vtkSmartPointer<vtkPolyData> particles_dataset(const SimulationView& v, int rank,
-                                               std::int64_t particles_total, VertexCells& cells);
+                                               const ParticleTotals& totals, VertexCells& cells);
 
 /// The rank's box as 6 quadrilaterals carrying cell data rank, particles, contacts,
 /// compute_time_s, comm_time_s and load (its compute time over the mean of all ranks'). Field

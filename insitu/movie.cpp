@@ -7,6 +7,7 @@
 #include <cstring>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <optional>
 #include <utility>
 
@@ -76,32 +77,59 @@ class FrameLinks {
   std::error_code error_;
 };
 
-// Assembles one series into `movie`; returns the log line. Throws RunError naming the movie when
-// it cannot be written.
+using Frames = std::vector<std::pair<long long, std::filesystem::path>>;
+
+// Assembles one series into `movie`, or several side by side (ffmpeg's hstack: the images must
+// be of one height); returns the log line. Throws RunError naming the movie when it cannot be
+// written.
 std::string assemble_movie(const std::filesystem::path& ffmpeg, const std::filesystem::path& movie,
-                           const std::vector<std::pair<long long, std::filesystem::path>>& frames,
-                           int fps, const std::filesystem::path& log) {
-  const FrameLinks links(movie.parent_path() / (".frames_" + movie.stem().string()), frames);
-  if (const std::string e = write_error({}, links.error()); !e.empty())
-    throw RunError("cannot write " + movie.string() + ": " + e + " (making its frame links)");
+                           const std::vector<Frames>& inputs, int fps,
+                           const std::filesystem::path& log) {
+  std::vector<std::unique_ptr<FrameLinks>> links;
   // -xerror: on a full disk ffmpeg otherwise exits 0 after "Error writing trailer".
-  const ProgramRun run =
-      run_program(ffmpeg, {"-nostdin", "-y", "-xerror", "-loglevel", "error", "-framerate",
-                           std::to_string(fps), "-i", links.pattern().string(),
-                           // H.264 in yuv420p wants even sides.
-                           "-vf", "scale=trunc(iw/2)*2:trunc(ih/2)*2", "-c:v", "libx264",
-                           "-pix_fmt", "yuv420p", "-crf", "23", movie.string()});
+  std::vector<std::string> args = {"-nostdin", "-y", "-xerror", "-loglevel", "error"};
+  for (std::size_t k = 0; k < inputs.size(); ++k) {
+    links.push_back(std::make_unique<FrameLinks>(
+        movie.parent_path() / (".frames_" + movie.stem().string() + "_" + std::to_string(k)),
+        inputs[k]));
+    if (const std::string e = write_error({}, links.back()->error()); !e.empty())
+      throw RunError("cannot write " + movie.string() + ": " + e + " (making its frame links)");
+    args.insert(args.end(),
+                {"-framerate", std::to_string(fps), "-i", links.back()->pattern().string()});
+  }
+  // H.264 in yuv420p wants even sides.
+  const std::string even = "scale=trunc(iw/2)*2:trunc(ih/2)*2";
+  if (inputs.size() > 1)
+    args.insert(args.end(),
+                {"-filter_complex", "hstack=inputs=" + std::to_string(inputs.size()) + "," + even});
+  else
+    args.insert(args.end(), {"-vf", even});
+  args.insert(args.end(), {"-c:v", "libx264", "-pix_fmt", "yuv420p", "-crf", "23", movie.string()});
+  const ProgramRun run = run_program(ffmpeg, args);
   // Kept for whoever wants ffmpeg's own words; not checked, since the movie's failure (a full
   // disk would be the log's too) is reported by itself.
   if (!run.output.empty()) std::ofstream(log, std::ios::app) << run.output;
   if (run.status == 0)
-    return "movie " + movie.string() + " (" + std::to_string(frames.size()) + " frames, " +
+    return "movie " + movie.string() + " (" + std::to_string(inputs.front().size()) + " frames, " +
            std::to_string(fps) + " per second)";
   if (const std::string e = write_error(run.output); !e.empty())
     throw RunError("cannot write " + movie.string() + ": " + e +
                    " (ffmpeg: " + first_line(run.output) + ")");
   return "ffmpeg failed to make " + movie.string() + " (exit " + std::to_string(run.status) +
          (run.output.empty() ? "" : ": " + first_line(run.output)) + "; see " + log.string() + ")";
+}
+
+// The frames of `a` and `b` at the steps both have, in step order.
+std::pair<Frames, Frames> common_steps(const Frames& a, const Frames& b) {
+  std::map<long long, std::filesystem::path> in_b(b.begin(), b.end());
+  Frames left, right;
+  for (const auto& [step, path] : a) {
+    const auto found = in_b.find(step);
+    if (found == in_b.end()) continue;
+    left.emplace_back(step, path);
+    right.emplace_back(step, found->second);
+  }
+  return {left, right};
 }
 
 }  // namespace
@@ -116,9 +144,10 @@ std::vector<std::string> assemble_movies(const std::filesystem::path& images_dir
     return lines;
   }
   const std::filesystem::path log = images_dir / "ffmpeg.log";
+  std::map<std::filesystem::path, Frames> all;  // by directory / prefix
   for (const auto& dir : std::filesystem::directory_iterator(images_dir, ec)) {
     if (!dir.is_directory()) continue;
-    std::map<std::string, std::vector<std::pair<long long, std::filesystem::path>>> series;
+    std::map<std::string, Frames> series;
     for (const auto& file : std::filesystem::directory_iterator(dir.path(), ec)) {
       if (const auto frame = split_frame_name(file.path()))
         series[frame->first].emplace_back(frame->second, file.path());
@@ -126,8 +155,18 @@ std::vector<std::string> assemble_movies(const std::filesystem::path& images_dir
     for (auto& [prefix, frames] : series) {
       if (frames.size() < 2) continue;
       std::sort(frames.begin(), frames.end());
-      lines.push_back(assemble_movie(*ffmpeg, dir.path() / (prefix + ".mp4"), frames, fps, log));
+      lines.push_back(assemble_movie(*ffmpeg, dir.path() / (prefix + ".mp4"), {frames}, fps, log));
+      all[dir.path().filename() / prefix] = frames;
     }
+  }
+  // The built-ins' two views side by side, for showing the method in one movie.
+  const auto layers = all.find(std::filesystem::path("layers") / "layers");
+  const auto boxes = all.find(std::filesystem::path("decomposition") / "decomposition");
+  if (layers != all.end() && boxes != all.end()) {
+    auto [left, right] = common_steps(layers->second, boxes->second);
+    if (left.size() >= 2)
+      lines.push_back(assemble_movie(*ffmpeg, images_dir / "layers_decomposition.mp4",
+                                     {left, right}, fps, log));
   }
   return lines;
 }

@@ -11,7 +11,9 @@ namespace grainflow::insitu {
 /// when ffmpeg is on PATH. A series needs at least 2 frames. Returns one line per movie (or why
 /// there is none) for the log; ffmpeg's messages go to images_dir/ffmpeg.log. Throws RunError
 /// naming the movie when it cannot be written (a full disk, a read-only directory); another
-/// ffmpeg failure only gets its line. Serial: call it on one rank.
+/// ffmpeg failure only gets its line. When the built-in "layers" and "decomposition" series
+/// both exist, their frames at the steps both have also go side by side into
+/// images_dir/layers_decomposition.mp4. Serial: call it on one rank.
 std::vector<std::string> assemble_movies(const std::filesystem::path& images_dir, int fps);
 
 }  // namespace grainflow::insitu

@@ -3,11 +3,15 @@
 # A section through the hopper: the particles behind its vertical mid-plane (the front half is
 # cut away, so that the interior shows) drawn as spheres of their own radius (Point Gaussian),
 # coloured by layer (the layers are assigned by height when the bed has settled), inside the
-# hopper's walls drawn translucent (the gate only while it is closed). The camera is fixed on
-# the walls' bounds, so that frames line up in a movie.
+# hopper's walls drawn translucent (the gate only while it is closed). The camera frames where
+# the grains are: the walls' full width, from the walls' bottom (the collecting box, where the
+# stream lands) up to the top of the bed. It follows the settling bed until the gate opens and
+# stays fixed from then on, so that the discharge's frames line up in a movie. Simulated time
+# and discharged mass are overlaid large enough to read across a lecture room.
 #
 # Inputs (channels the grainflow adaptor hands over): "particles" (arrays radius, layer; field
-# data time_s, layer_count), "walls" (field data walls_bounds). Output: one PNG per call,
+# data time_s, layer_count, particles_bounds, discharged_mass_kg and gate_open_time_s when the
+# case has them), "walls" (field data walls_bounds). Output: one PNG per call,
 # $GRAINFLOW_OUTPUT_DIR/images/layers/layers_<step>.png (step padded to 6 digits), of
 # $GRAINFLOW_IMAGE_SIZE (WIDTHxHEIGHT) pixels. The adaptor decides when it is called (the
 # case's [insitu] interval); this script renders at every call.
@@ -41,6 +45,7 @@ LAYER_COLORS = [
     [0.62, 0.42, 0.27],
 ]
 ELEVATION_DEG = 12.0  # the camera looks slightly down on the hopper
+BED_MARGIN = 0.08  # of the frame's height, above the highest grain
 
 
 def _field(grid, name, default):
@@ -76,6 +81,18 @@ def _frame(view, bounds, aspect):
     view.CameraParallelScale = 0.53 * max(height, size[0] / aspect)
 
 
+def _grain_frame(walls_bounds, grid):
+    """Bounds to frame: the walls' x and y, z from the walls' bottom to the highest grain (the
+    walls' top when no grain is known)."""
+    grains = _field(grid, "particles_bounds", None)
+    bounds = list(walls_bounds)
+    if isinstance(grains, list) and grains[5] >= grains[4]:
+        radius = _field(grid, "diameter_range_m", [0, 0])[1] / 2
+        top = min(walls_bounds[5], grains[5] + radius)
+        bounds[5] = top + BED_MARGIN * (top - walls_bounds[4])
+    return bounds
+
+
 def CreateCoProcessor():
     def _CreatePipeline(coprocessor, datadescription):
         class Pipeline:
@@ -101,7 +118,9 @@ def CreateCoProcessor():
                 height=IMAGE_SIZE[1],
                 compression=PNG_COMPRESSION,
             )
-            _frame(view, bounds, float(IMAGE_SIZE[0]) / IMAGE_SIZE[1])
+            aspect = float(IMAGE_SIZE[0]) / IMAGE_SIZE[1]
+            _frame(view, _grain_frame(bounds, particles_grid), aspect)
+            framed_for_good = False  # set at the first call after the gate opened
 
             # Particles behind the mid-plane y = centre (the camera looks along +y).
             particles = coprocessor.CreateProducer(datadescription, "particles")
@@ -156,6 +175,15 @@ def CreateCoProcessor():
             title_display.FontSize = max(12, IMAGE_SIZE[1] // 40)
             title_display.Color = WALL_COLOR
 
+            # Time and discharged mass, for a room: large, lower left.
+            overlay = Text()
+            overlay_display = Show(overlay, view)
+            overlay_display.WindowLocation = "Lower Left Corner"
+            overlay_display.Justification = "Left"
+            overlay_display.FontSize = max(16, IMAGE_SIZE[1] // 22)
+            overlay_display.Bold = 1
+            overlay_display.Color = WALL_COLOR
+
         return Pipeline()
 
     class CoProcessor(coprocessing.CoProcessor):
@@ -187,11 +215,21 @@ def DoCoProcessing(datadescription):
     coprocessor.UpdateProducers(datadescription)
     pipeline = coprocessor.Pipeline
     grid = _grid(datadescription, "particles")
-    caption = "t = %.3f s   step %d   %d particles" % (
-        datadescription.GetTime(),
+    time_s = datadescription.GetTime()
+    if not pipeline.framed_for_good:
+        aspect = float(IMAGE_SIZE[0]) / IMAGE_SIZE[1]
+        _frame(pipeline.view, _grain_frame(pipeline.bounds, grid), aspect)
+        opened = _field(grid, "gate_open_time_s", None)
+        pipeline.framed_for_good = opened is not None and time_s >= opened
+    caption = "step %d   %d particles" % (
         datadescription.GetTimeStep(),
         int(_field(grid, "particles_total", 0)),
     )
     pipeline.title.Text = (CASE_NAME + "   " if CASE_NAME else "") + caption
+    overlay = "t = %.3f s" % time_s
+    mass = _field(grid, "discharged_mass_kg", None)
+    if mass is not None:
+        overlay += "   discharged %.3f kg" % mass
+    pipeline.overlay.Text = overlay
     coprocessor.WriteData(datadescription)
     coprocessor.WriteImages(datadescription, rescale_lookuptable=False, padding_amount=6)

@@ -20,7 +20,8 @@
 #              the cadence gives (0, k, 2k, ..., and the last step), none blank; the first and
 #              last layers images show every layer's colour on particles in the hopper, the last
 #              decomposition image every rank's; with extracts, check_extracts.py reopens the
-#              .pvd files with ParaView's readers
+#              .pvd files with ParaView's readers; with ffmpeg, MP4s, and with layers and
+#              decomposition both, images/layers_decomposition.mp4 side by side
 #   v2         a version-2 script (as Save Catalyst State writes it) wrote its PNGs at the cadence
 #   error      a broken script stops the run with exit code 2 and a message naming it, in time;
 #              with LINE, the message names "SCRIPT's file name, line LINE", once, and no rank
@@ -256,6 +257,17 @@ if(MODE STREQUAL "pipelines")
     find_program(ffmpeg ffmpeg)
     if(ffmpeg AND NOT movies)
       message(FATAL_ERROR "ffmpeg is on PATH but no MP4 was assembled")
+    endif()
+    # Both built-in views: also side by side in one movie.
+    set(side_by_side "${OUT}/run/images/layers_decomposition.mp4")
+    if(ffmpeg AND INSITU MATCHES "\"layers\"" AND INSITU MATCHES "\"decomposition\"")
+      if(NOT EXISTS "${side_by_side}")
+        message(FATAL_ERROR "no side-by-side movie ${side_by_side}")
+      endif()
+      file(SIZE "${side_by_side}" bytes)
+      if(bytes LESS 1000)
+        message(FATAL_ERROR "${side_by_side} is only ${bytes} bytes")
+      endif()
     endif()
   endif()
 
