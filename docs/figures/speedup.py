@@ -86,9 +86,12 @@ def check_run(run_dir, costs):
     import csv
 
     with open(os.path.join(run_dir, "diagnostics.csv"), newline="") as f:
-        first = next(csv.DictReader(f))
-    at_start = {k: [float(first[f"{k}_{r}"]) for r in range(ranks)]
-                for k in ("particles", "contacts", "ghosts")}
+        reader = csv.DictReader(f)
+        first, second = next(reader), next(reader)
+    # Particles and ghosts as the restart placed them; contacts are counted by the first force
+    # evaluation, so from the first window's row.
+    at_start = {k: [float(row[f"{k}_{r}"]) for r in range(ranks)]
+                for k, row in (("particles", first), ("ghosts", first), ("contacts", second))}
     return {
         "run": run_dir, "grid": list(grid), "time_s": state.time_s,
         "particles": {"model": n.tolist(), "measured": at_start["particles"]},
