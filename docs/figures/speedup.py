@@ -11,8 +11,9 @@ Usage:
 --case      a discharge to project: STATES_DIR holds its checkpoints (filled.h5 and
             checkpoint-*.h5 from the opening on) and summary.json; ranks 1..MAX_RANKS.
 --fit       runs whose diagnostics.csv rows give the costs (scaling_model.Costs).
---measured  runs of NAME's window on RANKS ranks (several: the median of their
-            particle_steps_per_second); with RANKS 1 and 2, the measured 2-rank speed-up is drawn.
+--measured  runs of a window of NAME restarted from one checkpoint with static planes, on RANKS
+            ranks (several: the median of their particle_steps_per_second); with RANKS 1 and
+            2, the measured 2-rank speed-up is drawn and set against the model's on that state.
 --check     runs restarted from a checkpoint with static planes: the model's particles,
             contacts and ghosts per rank and its imbalance against the run's own rows.
 --grids     the rank grids NAME is compared on at MAX_RANKS (default: slabs along z and two
@@ -113,7 +114,9 @@ def speedup_figure(cases, curves, measured, path):
             label = f"{'DDD' if mode == 'dynamic' else 'SDD'}, {network.split(':')[0]}"
             ax.plot(ranks, values, style, color=color, marker="o", ms=3, label=label)
         if name in measured:
-            ax.plot([2], [measured[name]], "k*", ms=12, label="measured here, 2 ranks")
+            value, model_value, t = measured[name]
+            ax.plot([2], [value], "k*", ms=12, label=f"measured here, 2 ranks (t = {t:.2f} s)")
+            ax.plot([2], [model_value], "ks", mfc="none", ms=8, label="model, same window")
         ax.set_xlabel("ranks")
         ax.set_ylabel("speed-up over 1 rank")
         ax.set_title(f"{name}: projected over the discharge")
@@ -173,10 +176,12 @@ def main(argv):
               f"measured {check['imbalance']['measured']:.3f}; ghosts model "
               f"{sum(check['ghosts']['model']):.0f}, measured {sum(check['ghosts']['measured']):.0f}")
 
-    measured_speedup = {}
+    measured_speedup, measured_state = {}, {}
     by_name = {}
     for name, ranks, dirs in args.measured:
         by_name.setdefault(name, {})[int(ranks)] = median_rate(dirs.split(","))
+        with open(os.path.join(dirs.split(",")[0], "summary.json")) as f:
+            measured_state[name] = json.load(f)["restarted_from"]
     for name, rates in by_name.items():
         if 1 in rates and 2 in rates:
             measured_speedup[name] = rates[2][0] / rates[1][0]
@@ -185,7 +190,7 @@ def main(argv):
 
     cases = [(name, d, int(p)) for name, d, p in args.case]
     grids_of = {name: [model.parse_grid(g) for g in text.split(",")] for name, text in args.grids}
-    curves, topology = {}, {}
+    curves, topology, measured_points = {}, {}, {}
     for name, states_dir, max_ranks in cases:
         with open(os.path.join(states_dir, "summary.json")) as f:
             opened = float(json.load(f)["gate_open_time_s"])
@@ -202,9 +207,16 @@ def main(argv):
                 print(f"  {mode:7s} {network[0].split(':')[0]:17s} " +
                       " ".join(f"{p}:{v:.2f}" for p, v in zip(rank_counts_up_to(max_ranks), values)))
         if name in measured_speedup:
-            projected_2 = model.speedup(states, model.slabs(2), "dynamic", costs, model.INFINIBAND)
-            table["2 ranks: measured, projected (DDD, on-node as InfiniBand)"] = [
+            # The windows restart with planes at equal counts: the model's static planes on
+            # that state. On one node the messages cost what InfiniBand's would, or less.
+            window_state = model.State(measured_state[name])
+            projected_2 = model.speedup([window_state], model.slabs(2), "static", costs,
+                                        model.INFINIBAND)
+            table["2 ranks at t = %.3f s: measured, projected" % window_state.time_s] = [
                 measured_speedup[name], projected_2]
+            measured_points[name] = (measured_speedup[name], projected_2, window_state.time_s)
+            print(f"  2 ranks at t = {window_state.time_s:.3f} s: measured "
+                  f"{measured_speedup[name]:.3f}, model {projected_2:.3f}")
         rows = []
         for grid in grids_of.get(name, default_grids(max_ranks)):
             projection = model.project(states, grid, "dynamic", costs, NETWORKS[0])
@@ -222,7 +234,7 @@ def main(argv):
                                  "topology": rows}
 
     os.makedirs(args.out, exist_ok=True)
-    speedup_figure(cases, curves, measured_speedup, os.path.join(args.out, "speedup.png"))
+    speedup_figure(cases, curves, measured_points, os.path.join(args.out, "speedup.png"))
     topology_figure(topology, os.path.join(args.out, "topology.png"))
     with open(os.path.join(args.out, "scaling_model.json"), "w") as f:
         json.dump(report, f, indent=1, default=str)

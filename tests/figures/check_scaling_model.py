@@ -3,10 +3,12 @@
 Usage: check_scaling_model.py GRAINFLOW "MPIEXEC ..." CASE SPEEDUP_PY WINDOW_CASE_PY FIXTURE WORK
 
 Runs CASE (a small hopper with [filling]) on 2 ranks with checkpoints, restarts a short window
-from a checkpoint after the opening on 3 ranks with static planes, and runs speedup.py on them.
+from a checkpoint after the opening on 3, 1 and 2 ranks with static planes, and runs speedup.py
+on them.
 Fails unless the figures and scaling_model.json are written, the model's particles and ghosts
 per rank at the window's start agree with what the run itself counted, every projected
-speed-up is 1 on one rank and never above the rank count, and a run without the model's
+speed-up is 1 on one rank and never above the rank count, the measured 2-rank speed-up is set
+against the model's, and a run without the model's
 diagnostics columns (FIXTURE/static) is refused by name.
 """
 import glob
@@ -62,10 +64,16 @@ def main(argv):
     run(mpiexec + ["-n", "3", grainflow, "run", window_toml, "-o", window, "--restart", checkpoint],
         "the 3-rank window")
 
+    serial_parallel = []
+    for ranks in (1, 2):
+        d = os.path.join(work, f"window_np{ranks}")
+        run(mpiexec + ["-n", str(ranks), grainflow, "run", window_toml, "-o", d, "--restart",
+                       checkpoint], f"the {ranks}-rank window")
+        serial_parallel += ["--measured", "tiny", str(ranks), d]
     figures = os.path.join(work, "figures")
     out = run([python, speedup, "--case", "tiny", full, "4", "--fit", full, window,
-               "--check", window, "--grids", "tiny", "1x1x4,2x2x1", "--out", figures],
-              "speedup.py")
+               "--check", window, "--grids", "tiny", "1x1x4,2x2x1", "--out", figures]
+              + serial_parallel, "speedup.py")
     failures = []
     for name in ("speedup.png", "topology.png", "scaling_model.json"):
         if not os.path.isfile(os.path.join(figures, name)):
@@ -82,6 +90,10 @@ def main(argv):
     if ghosts_measured <= 0 or abs(ghosts_model - ghosts_measured) > 0.2 * ghosts_measured + 5:
         failures.append(f"ghosts: model {check['ghosts']['model']}, "
                         f"measured {check['ghosts']['measured']}")
+    two_ranks = [v for k, v in report["cases"]["tiny"]["speedup"].items()
+                 if k.startswith("2 ranks at")]
+    if len(two_ranks) != 1 or not all(x > 0 for x in two_ranks[0]):
+        failures.append(f"no measured and projected 2-rank speed-up: {two_ranks}")
     for label, values in report["cases"]["tiny"]["speedup"].items():
         if not isinstance(values, dict):
             continue
