@@ -20,7 +20,7 @@ struct MessageTally {
 };
 
 /// What this rank has sent since the start, by kind: the measured input of the scaling model
-/// (diagnostics.csv, docs/figures/make_figures.py).
+/// (diagnostics.csv, docs/figures/speedup.py).
 struct ExchangeTraffic {
   MessageTally migration, ghost_build, ghost_update;
   MessageTally total() const {

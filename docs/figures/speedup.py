@@ -16,6 +16,10 @@ Usage:
             2, the measured 2-rank speed-up is drawn and set against the model's on that state.
 --check     runs restarted from a checkpoint with static planes: the model's particles,
             contacts and ghosts per rank and its imbalance against the run's own rows.
+--check-discharge NAME MODE RUN_DIR
+            a whole discharge of NAME with MODE (static or dynamic) planes: the
+            model's imbalance over the discharge (sum over states of the slowest rank's compute
+            over the sum of the mean) against the run's (the same sums over its rows).
 --grids     the rank grids NAME is compared on at MAX_RANKS (default: slabs along z and two
             grids close to square / cube).
 Writes speedup.png, topology.png and scaling_model.json into DIR (default docs/figures), and
@@ -103,6 +107,45 @@ def check_run(run_dir, costs):
     }
 
 
+def discharge_imbalance(run_dir, opened_s):
+    """Sum over a run's rows after the opening of steps x the slowest rank's compute per step,
+    over the same sum of the mean rank's."""
+    import csv
+
+    with open(os.path.join(run_dir, "summary.json")) as f:
+        summary = json.load(f)
+    ranks = int(summary["ranks"])
+    with open(os.path.join(run_dir, "diagnostics.csv"), newline="") as f:
+        rows = list(csv.DictReader(f))
+    slowest = mean = 0.0
+    for before, row in zip(rows, rows[1:]):
+        if float(row["time_s"]) <= opened_s + 1e-9:
+            continue
+        steps = int(row["step"]) - int(before["step"])
+        compute = [float(row[f"compute_s_{r}"]) for r in range(ranks)]
+        slowest += steps * max(compute)
+        mean += steps * sum(compute) / ranks
+    return slowest / mean, summary
+
+
+def check_discharge(run_dir, mode, states, costs):
+    with open(os.path.join(run_dir, "summary.json")) as f:
+        opened = float(json.load(f)["gate_open_time_s"])
+    measured, summary = discharge_imbalance(run_dir, opened)
+    grid = tuple(summary["rank_grid"])
+    slowest = mean = 0.0
+    static = model.place_planes(states[0], grid, np.ones(states[0].n))
+    for s in states:
+        planes = static if mode == "static" else model.place_planes(
+            s, grid, model.per_particle_weight(s, costs))
+        _, compute = model.step_time_s(model.rank_counts(s, grid, planes), grid, costs,
+                                       model.INFINIBAND)
+        slowest += compute.max()
+        mean += compute.mean()
+    return {"run": run_dir, "grid": list(grid), "mode": mode, "imbalance_over_discharge": {
+        "model": float(slowest / mean), "measured": float(measured)}}
+
+
 def speedup_figure(cases, curves, measured, path):
     fig, axes = plt.subplots(1, len(cases), figsize=(6.4 * len(cases), 4.6), squeeze=False)
     for ax, (name, _, max_ranks) in zip(axes[0], cases):
@@ -161,6 +204,8 @@ def main(argv):
     parser.add_argument("--measured", nargs=3, action="append", default=[],
                         metavar=("NAME", "RANKS", "RUN_DIRS"))
     parser.add_argument("--check", nargs="+", default=[])
+    parser.add_argument("--check-discharge", nargs=3, action="append", default=[],
+                        metavar=("NAME", "MODE", "RUN_DIR"))
     parser.add_argument("--grids", nargs=2, action="append", default=[], metavar=("NAME", "GRIDS"))
     here = os.path.dirname(os.path.abspath(__file__))
     parser.add_argument("--out", default=here)
@@ -232,6 +277,15 @@ def main(argv):
         topology[name] = rows
         report["cases"][name] = {"states": [s.path for s in states], "speedup": table,
                                  "topology": rows}
+        for check_name, mode, run_dir in args.check_discharge:
+            if check_name != name:
+                continue
+            check = check_discharge(run_dir, mode, states, costs)
+            report["checks"].append(check)
+            value = check["imbalance_over_discharge"]
+            print(f"  check {run_dir} ({check['mode']}, {'x'.join(map(str, check['grid']))}): "
+                  f"imbalance over the discharge model {value['model']:.3f}, measured "
+                  f"{value['measured']:.3f}")
 
     os.makedirs(args.out, exist_ok=True)
     speedup_figure(cases, curves, measured_points, os.path.join(args.out, "speedup.png"))

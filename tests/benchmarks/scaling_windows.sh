@@ -10,7 +10,9 @@
 #   CASE        the discharge's case file; STATES_DIR its run (summary.json, checkpoint-*.h5)
 #   MODE        static | dynamic;  RANKS  e.g. "8 16";  TIMES  s after opening, e.g. "0.2 0.7"
 #   REPEATS     default 1;  WINDOW_S  default 0.006 (200 steps of 30 us)
-# Each run goes to OUT/MODE_tT_npN_rK/; ranks beyond the cores are oversubscribed (the model
+# With GRID=PX,PY,PZ in the environment (its product the one rank count), a grid of boxes
+# instead of slabs. Each run goes to OUT/MODE[_gGRID]_tT_npN_rK/; ranks beyond the cores are
+# oversubscribed (the model
 # reads thread CPU time, a fair measure of each rank's work even then).
 set -euo pipefail
 build=$1 case=$2 states=$3 out=$4 mode=$5 ranks=$6 times=$7 repeats=${8:-1} window=${9:-0.006}
@@ -33,11 +35,13 @@ if not found:
 print(min(found)[1])
 PY
 )
-  window_case="$out/window_t$t.toml"
-  $py "$here/window_case.py" "$case" "$checkpoint" "$mode" "$window" "$window_case"
+  tag=$mode${GRID:+_g${GRID//,/x}}
+  window_case="$out/window_${tag}_t$t.toml"
+  $py "$here/window_case.py" "$case" "$checkpoint" "$mode" "$window" "$window_case" \
+    ${GRID:+--grid "$GRID"}
   for k in $(seq "$repeats"); do
     for n in $ranks; do
-      dir="$out/${mode}_t${t}_np${n}_r$k"
+      dir="$out/${tag}_t${t}_np${n}_r$k"
       echo "$(date +%T) $dir from $(basename "$checkpoint")"
       mpirun -np "$n" --oversubscribe "$build/insitu/grainflow" run "$window_case" -o "$dir" \
         --restart "$checkpoint" > "$dir.log" 2>&1 || { tail -5 "$dir.log"; exit 1; }

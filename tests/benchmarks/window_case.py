@@ -2,10 +2,12 @@
 """Writes a short window of a discharge case, to restart from one of its checkpoints.
 
 Usage: tests/benchmarks/window_case.py CASE CHECKPOINT MODE WINDOW_S OUT [--rows-every S]
+                                      [--grid PX,PY,PZ]
 
 OUT is CASE without its [insitu] table, with decomposition.mode = MODE ("static" or "dynamic";
 a restart splits the planes afresh, with equal particle counts), its discharge ending WINDOW_S
-after CHECKPOINT's time, diagnostics every S (default WINDOW_S / 4) and no checkpoints. Run it
+after CHECKPOINT's time, diagnostics every S (default WINDOW_S / 4), no checkpoints and, with
+--grid, decomposition.grid = [PX, PY, PZ] in place of its axis. Run it
 with `grainflow run OUT --restart CHECKPOINT`: the scaling model (docs/figures/speedup.py
 --check, --fit) reads such windows' diagnostics.
 """
@@ -21,6 +23,7 @@ def main(argv):
     for name in ("case", "checkpoint", "mode", "window_s", "out"):
         parser.add_argument(name)
     parser.add_argument("--rows-every", type=float)
+    parser.add_argument("--grid", help="PX,PY,PZ: a grid of boxes instead of slabs")
     args = parser.parse_args(argv)
     window_s = float(args.window_s)
     with h5py.File(args.checkpoint, "r") as f:
@@ -48,6 +51,11 @@ def main(argv):
         text = text.replace("\n[decomposition]\n", f'\n[decomposition]\nmode = "{args.mode}"\n')
     else:
         text += f'\n[decomposition]\nmode = "{args.mode}"\n'
+    if args.grid:
+        grid = ", ".join(str(int(g)) for g in args.grid.split(","))
+        text, n = re.subn(r'(?m)^axis = "[xyz]"[^\n]*', f"grid = [{grid}]", text)
+        if n != 1:
+            sys.exit(f"{args.case}: expected one 'axis = ...' line to replace with the grid")
     with open(args.out, "w") as f:
         f.write(text)
 

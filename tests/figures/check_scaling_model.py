@@ -72,7 +72,8 @@ def main(argv):
         serial_parallel += ["--measured", "tiny", str(ranks), d]
     figures = os.path.join(work, "figures")
     out = run([python, speedup, "--case", "tiny", full, "4", "--fit", full, window,
-               "--check", window, "--grids", "tiny", "1x1x4,2x2x1", "--out", figures]
+               "--check", window, "--check-discharge", "tiny", "dynamic", full,
+               "--grids", "tiny", "1x1x4,2x2x1", "--out", figures]
               + serial_parallel, "speedup.py")
     failures = []
     for name in ("speedup.png", "topology.png", "scaling_model.json"):
@@ -90,6 +91,10 @@ def main(argv):
     if ghosts_measured <= 0 or abs(ghosts_model - ghosts_measured) > 0.2 * ghosts_measured + 5:
         failures.append(f"ghosts: model {check['ghosts']['model']}, "
                         f"measured {check['ghosts']['measured']}")
+    over_discharge = [c["imbalance_over_discharge"] for c in report["checks"]
+                      if "imbalance_over_discharge" in c]
+    if len(over_discharge) != 1 or not all(v >= 1 for v in over_discharge[0].values()):
+        failures.append(f"no imbalance over the discharge, or one below 1: {over_discharge}")
     two_ranks = [v for k, v in report["cases"]["tiny"]["speedup"].items()
                  if k.startswith("2 ranks at")]
     if len(two_ranks) != 1 or not all(x > 0 for x in two_ranks[0]):
