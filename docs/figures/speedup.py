@@ -176,20 +176,26 @@ def speedup_figure(cases, curves, measured, path):
 
 def topology_figure(topology, path):
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
-    labels, ghost, imbalance, speed = [], [], [], []
+    labels, ghost, imbalance, speed = [], [], [], {n[0]: [] for n in NETWORKS}
     for name, rows in topology.items():
         for row in rows:
             labels.append(f"{name}\n{'x'.join(map(str, row['grid']))}")
             ghost.append(100 * row["ghost_fraction"])
             imbalance.append(row["imbalance"])
-            speed.append(row["speedup"][NETWORKS[0][0]])
+            for network in NETWORKS:
+                speed[network[0]].append(row["speedup"][network[0]])
     x = np.arange(len(labels))
     for ax, values, title in ((axes[0], ghost, "ghosts (% of the particles)"),
-                              (axes[1], imbalance, "imbalance, max / mean compute (DDD)"),
-                              (axes[2], speed, "DDD speed-up, 1 Gbit/s Ethernet")):
+                              (axes[1], imbalance, "imbalance, max / mean compute (DDD)")):
         ax.bar(x, values, color="tab:blue")
-        ax.set_xticks(x, labels, fontsize="small")
         ax.set_title(title)
+    for k, (network, values) in enumerate(speed.items()):
+        axes[2].bar(x + (k - 0.5) * 0.4, values, width=0.4, label=network.split(":")[0],
+                    color="tab:blue" if k == 0 else "tab:orange")
+    axes[2].set_title("DDD speed-up over the discharge")
+    axes[2].legend(fontsize="small")
+    for ax in axes:
+        ax.set_xticks(x, labels, fontsize="small")
         ax.grid(alpha=0.3, axis="y")
     fig.tight_layout()
     fig.savefig(path, dpi=90)
