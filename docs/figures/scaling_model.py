@@ -27,6 +27,7 @@ its states (equally spaced in time) of step(1) over the sum of step(P).
 """
 
 import glob
+import csv
 import json
 import math
 import os
@@ -95,8 +96,6 @@ def discharge_states(run_dir, opened_s):
 def rank_rows(run_dir):
     """(particles, contacts, ghosts, compute_s, comm_s, messages, bytes) per rank and row of a
     run's diagnostics.csv, for rows after the first (which has no window); grid from summary."""
-    import csv
-
     with open(os.path.join(run_dir, "summary.json")) as f:
         summary = json.load(f)
     ranks, grid = int(summary["ranks"]), summary["rank_grid"]

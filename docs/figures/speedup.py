@@ -27,6 +27,7 @@ prints the tables.
 """
 
 import argparse
+import csv
 import json
 import os
 import statistics
@@ -88,8 +89,6 @@ def check_run(run_dir, costs):
     _, compute = model.step_time_s((n, c, h), grid, costs, model.INFINIBAND)
     # diagnostics rows after the first, rank-major within a row: mean compute per rank.
     measured = data[:, 3].reshape(-1, ranks).mean(axis=0)
-    import csv
-
     with open(os.path.join(run_dir, "diagnostics.csv"), newline="") as f:
         reader = csv.DictReader(f)
         first, second = next(reader), next(reader)
@@ -110,8 +109,6 @@ def check_run(run_dir, costs):
 def discharge_imbalance(run_dir, opened_s):
     """Sum over a run's rows after the opening of steps x the slowest rank's compute per step,
     over the same sum of the mean rank's."""
-    import csv
-
     with open(os.path.join(run_dir, "summary.json")) as f:
         summary = json.load(f)
     ranks = int(summary["ranks"])

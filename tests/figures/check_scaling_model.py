@@ -19,6 +19,8 @@ import shutil
 import subprocess
 import sys
 
+import h5py
+
 
 def run(command, what):
     result = subprocess.run(command, capture_output=True, text=True)
@@ -46,8 +48,6 @@ def main(argv):
     run(mpiexec + ["-n", "2", grainflow, "run", fill_case, "-o", full], "the 2-rank run")
     with open(os.path.join(full, "summary.json")) as f:
         opened = json.load(f)["gate_open_time_s"]
-
-    import h5py
 
     after = []
     for path in glob.glob(os.path.join(full, "checkpoint-*.h5")):
