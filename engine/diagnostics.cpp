@@ -57,11 +57,12 @@ void DiagnosticsCsv::on_finish(const SimulationView& v) {
 }
 
 void DiagnosticsCsv::write_header(const SimulationView& v, int ranks) {
-  std::string header = "step,time_s,particles,contacts,imbalance,rebalances,list_builds_per_step";
+  std::string header = "step,time_s,particles,contacts,imbalance,rebalances";
   const auto& grid = v.decomposition.grid();
   for (int axis = 0; axis < 3; ++axis)
     for (int k = 1; k < grid[axis]; ++k)
       header += std::string(",plane_") + kAxisNames[axis] + '_' + std::to_string(k);
+  header += ",list_builds_per_step";
   for (int r = 0; r < ranks; ++r) {
     const std::string s = std::to_string(r);
     header += ",particles_" + s + ",contacts_" + s + ",compute_s_" + s + ",comm_s_" + s +
@@ -115,12 +116,12 @@ void DiagnosticsCsv::write_row(const SimulationView& v, int ranks, double builds
   csv::append(row, contacts);
   csv::append(row, imbalance_of(compute));
   csv::append(row, v.rebalances);
-  csv::append(row, builds_per_step);
   const auto& grid = v.decomposition.grid();
   for (int axis = 0; axis < 3; ++axis) {
     const auto planes = v.decomposition.planes(axis);
     for (int k = 1; k < grid[axis]; ++k) csv::append(row, planes[k]);
   }
+  csv::append(row, builds_per_step);
   for (int r = 0; r < ranks; ++r) {
     const std::int64_t* c = &all_counts[kCounts * r];
     const double* m = &all_means[kMeans * r];

@@ -16,8 +16,8 @@ double imbalance_of(std::span<const double> per_rank_times);
 
 /// Time series of the load balance, one CSV row per sample, for the docs' plots. Rows are
 /// written at on_start, every `interval_s` simulated seconds after it, and at on_finish unless
-/// the last step was just sampled. Each row holds the totals, the list builds per step, the
-/// interior planes and, per rank, particles, contacts, the mean compute and communication time
+/// the last step was just sampled. Each row holds the totals, the interior planes, the list
+/// builds per step and, per rank, particles, contacts, the mean compute and communication time
 /// per step since the previous row, ghosts, and the point-to-point messages and bytes sent per
 /// step since the previous row (the scaling model's inputs). Every rank must call it (samples
 /// gather to rank 0); only rank 0 writes `file`.

@@ -175,7 +175,9 @@ elseif(MODE STREQUAL "mpi_run")
   list(GET rows 0 header)
   math(EXPR last "${RANKS} - 1")
   require_contains("${header}" "imbalance,rebalances,plane_z_1" "the diagnostics header")
-  require_contains("${header}" "particles_${last},contacts_${last},compute_s_${last},comm_s_${last}"
+  require_contains("${header}" "list_builds_per_step,particles_0," "the diagnostics header")
+  require_contains("${header}"
+                   "particles_${last},contacts_${last},compute_s_${last},comm_s_${last},ghosts_${last},messages_${last},message_bytes_${last}"
                    "the diagnostics header")
   if(n_rows LESS 3)
     message(FATAL_ERROR "diagnostics.csv has ${n_rows} lines")

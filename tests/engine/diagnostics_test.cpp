@@ -188,13 +188,14 @@ TEST(DiagnosticsCsv, InteriorPlanesOfSplitAxes) {
       csv, 10, [](std::int64_t) { return 1e-3; }, [](std::int64_t) { return 1e-4; });
   const auto rows = read_csv(file);
   ASSERT_EQ(rows.size(), 3u);
-  const Row planes_header(rows[0].begin() + 7, rows[0].begin() + 10);
+  const Row planes_header(rows[0].begin() + 6, rows[0].begin() + 9);
   EXPECT_EQ(planes_header, (Row{"plane_x_1", "plane_z_1", "plane_z_2"}));
+  EXPECT_EQ(rows[0][9], "list_builds_per_step");
   EXPECT_EQ(rows[0][10], "particles_0");
   for (std::size_t k = 1; k < rows.size(); ++k) {
-    EXPECT_DOUBLE_EQ(std::stod(rows[k][7]), 0.03);
-    EXPECT_DOUBLE_EQ(std::stod(rows[k][8]), -0.05);
-    EXPECT_DOUBLE_EQ(std::stod(rows[k][9]), 0.02);
+    EXPECT_DOUBLE_EQ(std::stod(rows[k][6]), 0.03);
+    EXPECT_DOUBLE_EQ(std::stod(rows[k][7]), -0.05);
+    EXPECT_DOUBLE_EQ(std::stod(rows[k][8]), 0.02);
   }
 }
 
