@@ -23,7 +23,6 @@ PartnerKey particle_key(std::uint64_t id) {
 }
 
 bool key_of_stored(std::uint64_t stored, PartnerKey& key) {
-  constexpr std::uint64_t kStoredWallBit = std::uint64_t{1} << 63;
   const std::uint64_t value = stored & ~kStoredWallBit;
   if (value > kMaxKeyedId) return false;
   key = static_cast<PartnerKey>(value) | ((stored & kStoredWallBit) ? kWallKeyBit : 0);

@@ -20,10 +20,12 @@ inline constexpr PartnerKey wall_key(std::size_t wall_index) {
 }
 /// The key of a particle; throws std::logic_error past kMaxKeyedId (inputs refuse such ids).
 PartnerKey particle_key(std::uint64_t id);
-/// The key as checkpoints store it: 64 bits, a wall's tagged with bit 63 (as versions 1-4 held
-/// keys in memory, so that their checksums still hold).
+/// A stored key's wall tag: checkpoints hold keys in 64 bits, a wall's tagged with bit 63 (as
+/// versions 1-4 held keys in memory, so that their checksums still hold).
+inline constexpr std::uint64_t kStoredWallBit = std::uint64_t{1} << 63;
+/// The key as checkpoints store it.
 inline constexpr std::uint64_t stored_key(PartnerKey key) {
-  return (key & kWallKeyBit) ? (std::uint64_t{1} << 63) | (key & ~kWallKeyBit) : key;
+  return (key & kWallKeyBit) ? kStoredWallBit | (key & ~kWallKeyBit) : key;
 }
 /// The key of a stored one; false if it is not one (an id past kMaxKeyedId, a wall past 2^31).
 bool key_of_stored(std::uint64_t stored, PartnerKey& key);
