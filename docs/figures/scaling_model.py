@@ -23,7 +23,7 @@ one all-reduce. Static planes (SDD) are placed once, at the first state, with eq
 counts per slab; dynamic planes (DDD) are placed at every state with equal modelled compute per
 slab along each split axis, as grainflow's balancer does on projected weights. Planes are never
 closer than one contact cell (the ghost cutoff). The speed-up over a discharge is the sum over
-its states (equally spaced in time) of step(1) over the sum of step(P).
+its states (equally spaced in time) of step(1) over the sum of step(P) (Projector).
 """
 
 import glob
@@ -93,17 +93,23 @@ def discharge_states(run_dir, opened_s):
 
 # --- the measured costs ----------------------------------------------------------------------
 
-def rank_rows(run_dir):
-    """(particles, contacts, ghosts, compute_s, comm_s, messages, bytes) per rank and row of a
-    run's diagnostics.csv, for rows after the first (which has no window); grid from summary."""
+def read_run(run_dir):
+    """A run's summary.json and its diagnostics.csv rows (dicts of strings)."""
     with open(os.path.join(run_dir, "summary.json")) as f:
         summary = json.load(f)
-    ranks, grid = int(summary["ranks"]), summary["rank_grid"]
-    out = []
     with open(os.path.join(run_dir, "diagnostics.csv"), newline="") as f:
         rows = list(csv.DictReader(f))
+    return summary, rows
+
+
+def rank_rows(run_dir):
+    """(particles, contacts, ghosts, compute_s, comm_s, messages, bytes, faces) per rank and row
+    of a run's diagnostics.csv, for rows after the first (which has no window); and the summary."""
+    summary, rows = read_run(run_dir)
+    ranks, grid = int(summary["ranks"]), summary["rank_grid"]
     if "ghosts_0" not in rows[0]:
         sys.exit(f"{run_dir}/diagnostics.csv: no ghosts_0 column (a run from before the model)")
+    out = []
     for row in rows[1:]:
         for r in range(ranks):
             values = [float(row[f"{c}_{r}"]) for c in
@@ -227,23 +233,45 @@ def per_particle_weight(state, costs):
     return costs.a + costs.b * state.contacts_per_particle
 
 
-def project(states, grid, mode, costs, network):
-    """Per state: (time, step time on this grid, imbalance max/mean of compute, ghost fraction)."""
-    static = place_planes(states[0], grid, np.ones(states[0].n))
-    out = []
-    for s in states:
-        planes = static if mode == "static" else place_planes(s, grid, per_particle_weight(s, costs))
-        counts = rank_counts(s, grid, planes)
-        t, compute = step_time_s(counts, grid, costs, network)
-        out.append((s.time_s, t, float(compute.max() / compute.mean()), float(counts[2].sum() / s.n)))
-    return out
+class Projector:
+    """The model on a discharge's states: planes placed and ranks counted once per grid and
+    mode, then timed for any network."""
 
+    def __init__(self, states, costs):
+        self.states, self.costs = states, costs
+        self._counts = {}
 
-def speedup(states, grid, mode, costs, network):
-    serial = sum(step_time_s(rank_counts(s, (1, 1, 1), place_planes(s, (1, 1, 1), np.ones(s.n))),
-                             (1, 1, 1), costs, network)[0] for s in states)
-    parallel = sum(t for _, t, _, _ in project(states, grid, mode, costs, network))
-    return serial / parallel
+    def counts(self, grid, mode):
+        """Per state: (particles, contacts, ghosts) per rank, with static planes (equal counts
+        at the first state, kept) or dynamic ones (equal modelled work at each state)."""
+        key = (tuple(grid), mode)
+        if key not in self._counts:
+            static = place_planes(self.states[0], grid, np.ones(self.states[0].n))
+            self._counts[key] = [
+                rank_counts(s, grid, static if mode == "static" else
+                            place_planes(s, grid, per_particle_weight(s, self.costs)))
+                for s in self.states]
+        return self._counts[key]
+
+    def step_times(self, grid, mode, network):
+        """Per state: (step time, each rank's compute time)."""
+        return [step_time_s(c, grid, self.costs, network) for c in self.counts(grid, mode)]
+
+    def speedup(self, grid, mode, network):
+        serial = sum(t for t, _ in self.step_times((1, 1, 1), "static", network))
+        return serial / sum(t for t, _ in self.step_times(grid, mode, network))
+
+    def imbalance_over_discharge(self, grid, mode):
+        """Sum over states of the slowest rank's compute over the sum of the mean rank's."""
+        computes = [c for _, c in self.step_times(grid, mode, INFINIBAND)]
+        return float(sum(c.max() for c in computes) / sum(c.mean() for c in computes))
+
+    def mean_imbalance(self, grid, mode):
+        return float(np.mean([c.max() / c.mean() for _, c in self.step_times(grid, mode, INFINIBAND)]))
+
+    def ghost_fraction(self, grid, mode):
+        return float(np.mean([h.sum() / s.n for (_, _, h), s in zip(self.counts(grid, mode),
+                                                                      self.states)]))
 
 
 def slabs(ranks, axis=2):

@@ -27,7 +27,6 @@ prints the tables.
 """
 
 import argparse
-import csv
 import json
 import os
 import statistics
@@ -84,14 +83,12 @@ def check_run(run_dir, costs):
     state = model.State(restart)
     grid = tuple(summary["rank_grid"])
     ranks = int(summary["ranks"])
-    planes = model.place_planes(state, grid, np.ones(state.n))
-    n, c, h = model.rank_counts(state, grid, planes)
-    _, compute = model.step_time_s((n, c, h), grid, costs, model.INFINIBAND)
+    # A restart splits the planes afresh at equal counts: the model's static planes.
+    projector = model.Projector([state], costs)
+    n, c, h = projector.counts(grid, "static")[0]
     # diagnostics rows after the first, rank-major within a row: mean compute per rank.
     measured = data[:, 3].reshape(-1, ranks).mean(axis=0)
-    with open(os.path.join(run_dir, "diagnostics.csv"), newline="") as f:
-        reader = csv.DictReader(f)
-        first, second = next(reader), next(reader)
+    first, second = model.read_run(run_dir)[1][:2]
     # Particles and ghosts as the restart placed them; contacts are counted by the first force
     # evaluation, so from the first window's row.
     at_start = {k: [float(row[f"{k}_{r}"]) for r in range(ranks)]
@@ -101,19 +98,15 @@ def check_run(run_dir, costs):
         "particles": {"model": n.tolist(), "measured": at_start["particles"]},
         "contacts": {"model": c.tolist(), "measured": at_start["contacts"]},
         "ghosts": {"model": h.tolist(), "measured": at_start["ghosts"]},
-        "imbalance": {"model": float(compute.max() / compute.mean()),
+        "imbalance": {"model": projector.imbalance_over_discharge(grid, "static"),
                       "measured": float(measured.max() / measured.mean())},
     }
 
 
-def discharge_imbalance(run_dir, opened_s):
+def discharge_imbalance(summary, rows):
     """Sum over a run's rows after the opening of steps x the slowest rank's compute per step,
     over the same sum of the mean rank's."""
-    with open(os.path.join(run_dir, "summary.json")) as f:
-        summary = json.load(f)
-    ranks = int(summary["ranks"])
-    with open(os.path.join(run_dir, "diagnostics.csv"), newline="") as f:
-        rows = list(csv.DictReader(f))
+    ranks, opened_s = int(summary["ranks"]), float(summary["gate_open_time_s"])
     slowest = mean = 0.0
     for before, row in zip(rows, rows[1:]):
         if float(row["time_s"]) <= opened_s + 1e-9:
@@ -122,25 +115,15 @@ def discharge_imbalance(run_dir, opened_s):
         compute = [float(row[f"compute_s_{r}"]) for r in range(ranks)]
         slowest += steps * max(compute)
         mean += steps * sum(compute) / ranks
-    return slowest / mean, summary
+    return slowest / mean
 
 
-def check_discharge(run_dir, mode, states, costs):
-    with open(os.path.join(run_dir, "summary.json")) as f:
-        opened = float(json.load(f)["gate_open_time_s"])
-    measured, summary = discharge_imbalance(run_dir, opened)
+def check_discharge(run_dir, mode, projector):
+    summary, rows = model.read_run(run_dir)
     grid = tuple(summary["rank_grid"])
-    slowest = mean = 0.0
-    static = model.place_planes(states[0], grid, np.ones(states[0].n))
-    for s in states:
-        planes = static if mode == "static" else model.place_planes(
-            s, grid, model.per_particle_weight(s, costs))
-        _, compute = model.step_time_s(model.rank_counts(s, grid, planes), grid, costs,
-                                       model.INFINIBAND)
-        slowest += compute.max()
-        mean += compute.mean()
     return {"run": run_dir, "grid": list(grid), "mode": mode, "imbalance_over_discharge": {
-        "model": float(slowest / mean), "measured": float(measured)}}
+        "model": projector.imbalance_over_discharge(grid, mode),
+        "measured": float(discharge_imbalance(summary, rows))}}
 
 
 def speedup_figure(cases, curves, measured, path):
@@ -243,12 +226,13 @@ def main(argv):
         with open(os.path.join(states_dir, "summary.json")) as f:
             opened = float(json.load(f)["gate_open_time_s"])
         states = model.discharge_states(states_dir, opened)
+        projector = model.Projector(states, costs)
         print(f"{name}: {len(states)} states, t = {states[0].time_s:.3f}-{states[-1].time_s:.3f} s")
         curves[name] = {}
         table = {}
         for mode in ("static", "dynamic"):
             for network in NETWORKS:
-                values = [model.speedup(states, model.slabs(p), mode, costs, network)
+                values = [projector.speedup(model.slabs(p), mode, network)
                           for p in rank_counts_up_to(max_ranks)]
                 curves[name][(mode, network[0])] = values
                 table[f"{mode}, {network[0]}"] = dict(zip(rank_counts_up_to(max_ranks), values))
@@ -258,8 +242,8 @@ def main(argv):
             # The windows restart with planes at equal counts: the model's static planes on
             # that state. On one node the messages cost what InfiniBand's would, or less.
             window_state = model.State(measured_state[name])
-            projected_2 = model.speedup([window_state], model.slabs(2), "static", costs,
-                                        model.INFINIBAND)
+            projected_2 = model.Projector([window_state], costs).speedup(
+                model.slabs(2), "static", model.INFINIBAND)
             table["2 ranks at t = %.3f s: measured, projected" % window_state.time_s] = [
                 measured_speedup[name], projected_2]
             measured_points[name] = (measured_speedup[name], projected_2, window_state.time_s)
@@ -267,12 +251,11 @@ def main(argv):
                   f"{measured_speedup[name]:.3f}, model {projected_2:.3f}")
         rows = []
         for grid in grids_of.get(name, default_grids(max_ranks)):
-            projection = model.project(states, grid, "dynamic", costs, NETWORKS[0])
             rows.append({
                 "grid": list(grid),
-                "ghost_fraction": float(np.mean([p[3] for p in projection])),
-                "imbalance": float(np.mean([p[2] for p in projection])),
-                "speedup": {n[0]: model.speedup(states, grid, "dynamic", costs, n) for n in NETWORKS},
+                "ghost_fraction": projector.ghost_fraction(grid, "dynamic"),
+                "imbalance": projector.mean_imbalance(grid, "dynamic"),
+                "speedup": {n[0]: projector.speedup(grid, "dynamic", n) for n in NETWORKS},
             })
             print(f"  grid {'x'.join(map(str, grid))}: ghosts {100 * rows[-1]['ghost_fraction']:.1f} %,"
                   f" imbalance {rows[-1]['imbalance']:.3f}, speed-up " +
@@ -283,7 +266,7 @@ def main(argv):
         for check_name, mode, run_dir in args.check_discharge:
             if check_name != name:
                 continue
-            check = check_discharge(run_dir, mode, states, costs)
+            check = check_discharge(run_dir, mode, projector)
             report["checks"].append(check)
             value = check["imbalance_over_discharge"]
             print(f"  check {run_dir} ({check['mode']}, {'x'.join(map(str, check['grid']))}): "
