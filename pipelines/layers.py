@@ -118,9 +118,8 @@ def CreateCoProcessor():
                 height=IMAGE_SIZE[1],
                 compression=PNG_COMPRESSION,
             )
-            aspect = float(IMAGE_SIZE[0]) / IMAGE_SIZE[1]
-            _frame(view, _grain_frame(bounds, particles_grid), aspect)
-            framed_for_good = False  # set at the first call after the gate opened
+            # DoCoProcessing frames the camera at every call until the gate has opened.
+            framed_for_good = False
 
             # Particles behind the mid-plane y = centre (the camera looks along +y).
             particles = coprocessor.CreateProducer(datadescription, "particles")
@@ -217,8 +216,7 @@ def DoCoProcessing(datadescription):
     grid = _grid(datadescription, "particles")
     time_s = datadescription.GetTime()
     if not pipeline.framed_for_good:
-        aspect = float(IMAGE_SIZE[0]) / IMAGE_SIZE[1]
-        _frame(pipeline.view, _grain_frame(pipeline.bounds, grid), aspect)
+        _frame(pipeline.view, _grain_frame(pipeline.bounds, grid), IMAGE_SIZE[0] / IMAGE_SIZE[1])
         opened = _field(grid, "gate_open_time_s", None)
         pipeline.framed_for_good = opened is not None and time_s >= opened
     caption = "step %d   %d particles" % (
