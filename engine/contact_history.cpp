@@ -16,12 +16,6 @@ namespace {
 static_assert(sizeof(Vec3) == 3 * sizeof(double), "springs are copied as packed doubles");
 }  // namespace
 
-PartnerKey particle_key(std::uint64_t id) {
-  if (id > kMaxKeyedId)
-    throw std::logic_error("particle id " + std::to_string(id) + " past the partner keys' range");
-  return static_cast<PartnerKey>(id);
-}
-
 bool key_of_stored(std::uint64_t stored, PartnerKey& key) {
   const std::uint64_t value = stored & ~kStoredWallBit;
   if (value > kMaxKeyedId) return false;

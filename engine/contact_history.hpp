@@ -18,8 +18,12 @@ inline constexpr std::uint64_t kMaxKeyedId = kWallKeyBit - 1;
 inline constexpr PartnerKey wall_key(std::size_t wall_index) {
   return kWallKeyBit | static_cast<PartnerKey>(wall_index);
 }
-/// The key of a particle; throws std::logic_error past kMaxKeyedId (inputs refuse such ids).
-PartnerKey particle_key(std::uint64_t id);
+/// The key of a particle. Ids past kMaxKeyedId never reach it: they are refused where they
+/// enter a store (ParticleStore::add_local, the case's and checkpoint's readers), not at each of
+/// a list build's lookups.
+inline constexpr PartnerKey particle_key(std::uint64_t id) {
+  return static_cast<PartnerKey>(id);
+}
 /// A stored key's wall tag: checkpoints hold keys in 64 bits, a wall's tagged with bit 63 (as
 /// versions 1-4 held keys in memory, so that their checksums still hold).
 inline constexpr std::uint64_t kStoredWallBit = std::uint64_t{1} << 63;

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
+#include <string>
 #include <type_traits>
 #include <utility>
 
@@ -102,6 +103,10 @@ std::size_t ParticleStore::memory_bytes() const {
 void ParticleStore::add_local(const ParticleSpec& spec) {
   // Ghosts sit after the locals: appending a local would silently turn a ghost into one.
   if (n_ghost() != 0) throw std::logic_error("ParticleStore::add_local with ghosts present");
+  // Contact histories key partners by id in 32 bits (the inputs refuse larger ids).
+  if (spec.id > kMaxKeyedId)
+    throw std::logic_error("particle id " + std::to_string(spec.id) +
+                           " past the partner keys' range");
   set_density_kg_m3(spec.density_kg_m3);  // one for all: mass and inertia follow from r
   const std::size_t i = size();
   resize(i + 1, i + 1);

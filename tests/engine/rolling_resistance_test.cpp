@@ -155,7 +155,16 @@ TEST(ContactHistoryKeys, StoredKeysRoundTripAndOutOfRangeOnesAreRefused) {
   PartnerKey key = 0;
   EXPECT_FALSE(key_of_stored(kMaxKeyedId + 1, key));
   EXPECT_FALSE(key_of_stored((std::uint64_t{1} << 63) | (std::uint64_t{1} << 40), key));
-  EXPECT_THROW(particle_key(kMaxKeyedId + 1), std::logic_error);
+  // An id past the keys' range is refused where it enters a store, not at each lookup.
+  ParticleStore store;
+  ParticleSpec spec;
+  spec.id = kMaxKeyedId + 1;
+  spec.radius_m = 1e-3;
+  spec.density_kg_m3 = 2500;
+  EXPECT_THROW(store.add_local(spec), std::logic_error);
+  spec.id = kMaxKeyedId;
+  store.add_local(spec);
+  EXPECT_EQ(store.n_local(), 1u);
 }
 
 }  // namespace
