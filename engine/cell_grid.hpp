@@ -1,5 +1,5 @@
 #pragma once
-// Uniform grid of cubic cells over a fixed box, rebuilt each step by counting sort.
+// Uniform grid of cubic cells over a fixed box, filled at each list build by a counting sort.
 #include <array>
 #include <cstddef>
 #include <cstdint>
@@ -45,13 +45,11 @@ class CellGrid {
   const std::array<int, 3>& dims() const { return dims_; }
   const Vec3& cell_size() const { return cell_size_; }
   const Vec3& origin() const { return lo_; }
-  /// Points grouped by cell (cells in order of first appearance), as indices into the binned
-  /// array (valid after bin()).
+  /// Points grouped by cell, cells in order of their linear index (so that a row of cells
+  /// along x is one contiguous run), as indices into the binned array (valid after bin()).
   std::span<const std::uint32_t> sorted() const { return sorted_; }
   std::span<const std::uint32_t> in_cell(std::size_t c) const {
-    const std::uint32_t r = cell_run_[c];
-    if (r == 0) return {};
-    return {sorted_.data() + run_start_[r - 1], run_start_[r] - run_start_[r - 1]};
+    return {sorted_.data() + cell_start_[c], cell_start_[c + 1] - cell_start_[c]};
   }
   /// Cell of point i of the last bin().
   std::uint32_t cell_of(std::size_t i) const { return cell_of_[i]; }
@@ -61,43 +59,50 @@ class CellGrid {
   Vec3 cell_size_;
   Vec3 inv_cell_size_;
   std::array<int, 3> dims_{};
-  // One word per cell, the rest per point or per occupied cell: a hopper's box has several
-  // times more cells than particles, so the per-cell array is most of the grid's memory.
-  std::vector<std::uint32_t> cell_of_;    // per point
-  std::vector<std::uint32_t> cell_run_;   // per cell: 1 + its index in occupied_, 0 if empty
-  std::vector<std::uint32_t> occupied_;   // cells with points, in order of first appearance
-  std::vector<std::uint32_t> run_start_;  // occupied_.size() + 1 offsets into sorted_
-  std::vector<std::uint32_t> sorted_;
-  std::vector<std::array<int, 3>> half_stencil_;  // 13 forward neighbour offsets
+  // One word per cell, the rest per point: a hopper's box has several times more cells than
+  // particles, so the per-cell array is most of the grid's memory.
+  std::vector<std::uint32_t> cell_of_;     // per point
+  std::vector<std::uint32_t> cell_start_;  // per cell and one more: cell c is [start c, start c+1)
+  std::vector<std::uint32_t> sorted_;      // the points in cell order
 };
 
 template <class F>
 void CellGrid::for_each_candidate_pair(F&& f) const {
-  // Cell by cell: a cell's coordinates and its neighbours' bounds are worked out once per cell,
-  // not once per point, and the inner loops run over two short runs of sorted_.
-  const std::size_t layer = static_cast<std::size_t>(dims_[0]) * dims_[1];
-  for (std::size_t k = 0; k < occupied_.size(); ++k) {
-    const std::uint32_t c = occupied_[k];
-    const std::uint32_t* const first = sorted_.data() + run_start_[k];
-    const std::uint32_t n_c = run_start_[k + 1] - run_start_[k];
-    for (std::uint32_t s = 0; s < n_c; ++s)
-      for (std::uint32_t t = s + 1; t < n_c; ++t) f(first[s], first[t]);
-    const int iz = static_cast<int>(c / layer);
-    const int rem = static_cast<int>(c - static_cast<std::size_t>(iz) * layer);
-    const int iy = rem / dims_[0];
-    const int ix = rem - iy * dims_[0];
-    for (const auto& o : half_stencil_) {
-      const int jx = ix + o[0], jy = iy + o[1], jz = iz + o[2];
-      if (jx < 0 || jy < 0 || jz < 0 || jx >= dims_[0] || jy >= dims_[1] || jz >= dims_[2])
-        continue;
-      const std::uint32_t r = cell_run_[linear(jx, jy, jz)];
-      if (r == 0) continue;
-      const std::uint32_t* const other = sorted_.data() + run_start_[r - 1];
-      const std::uint32_t n_d = run_start_[r] - run_start_[r - 1];
-      for (std::uint32_t s = 0; s < n_c; ++s)
-        for (std::uint32_t t = 0; t < n_d; ++t) f(first[s], other[t]);
-    }
-  }
+  // The 13 forward neighbours of a cell lie in 5 rows along x, and a row's cells are one run of
+  // sorted_: the same cell's later points and the next cell's (dy = dz = 0), then the rows
+  // dy = +1 (dz = 0) and dy = -1, 0, +1 (dz = +1), each over dx = -1..+1. Five long loops a
+  // point instead of fourteen short ones, whose exits cost more than their candidate tests.
+  const int nx = dims_[0], ny = dims_[1], nz = dims_[2];
+  const std::uint32_t* const start = cell_start_.data();
+  const std::uint32_t* const point = sorted_.data();
+  for (int iz = 0; iz < nz; ++iz)
+    for (int iy = 0; iy < ny; ++iy)
+      for (int ix = 0; ix < nx; ++ix) {
+        const std::size_t c = linear(ix, iy, iz);
+        const std::uint32_t first = start[c], last = start[c + 1];
+        if (first == last) continue;
+        const int x0 = ix > 0 ? ix - 1 : 0, x1 = ix + 1 < nx ? ix + 1 : ix;
+        std::array<std::uint32_t, 8> row{};  // [begin, end) of up to four rows
+        int rows = 0;
+        const auto add_row = [&](int jy, int jz) {
+          if (jy < 0 || jy >= ny || jz >= nz) return;
+          const std::uint32_t b = start[linear(x0, jy, jz)], e = start[linear(x1, jy, jz) + 1];
+          if (b == e) return;
+          row[2 * rows] = b, row[2 * rows + 1] = e;
+          ++rows;
+        };
+        add_row(iy + 1, iz);
+        add_row(iy - 1, iz + 1);
+        add_row(iy, iz + 1);
+        add_row(iy + 1, iz + 1);
+        const std::uint32_t own_row_end = start[linear(x1, iy, iz) + 1];
+        for (std::uint32_t s = first; s < last; ++s) {
+          const std::uint32_t a = point[s];
+          for (std::uint32_t t = s + 1; t < own_row_end; ++t) f(a, point[t]);
+          for (int r = 0; r < rows; ++r)
+            for (std::uint32_t t = row[2 * r]; t < row[2 * r + 1]; ++t) f(a, point[t]);
+        }
+      }
 }
 
 }  // namespace grainflow
