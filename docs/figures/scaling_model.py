@@ -1,6 +1,6 @@
 """A model of grainflow's step time on P ranks, built from measured quantities only.
 
-Used by docs/figures/speedup.py; docs/performance.md ("Speed-up, measured and projected") states
+Used by docs/figures/speedup.py; docs/paper_study.md ("Speed-up, measured and projected") states
 the model, its inputs and how it was checked.
 
 What is measured:

@@ -9,8 +9,8 @@
 #   STAGES              "prepare time" (default), or either alone
 #   GRAINFLOW_VARIANTS  grainflow configurations, each npR-MODE-AXIS[-repro] or npR-default (the
 #                       case's own [decomposition], untouched); default "np1-dynamic-z
-#                       np2-dynamic-z np2-static-x np2-static-z np1-dynamic-z-repro
-#                       np2-dynamic-z-repro"
+#                       np2-dynamic-z np2-static-x np2-static-z np2-dynamic-x
+#                       np1-dynamic-z-repro np2-dynamic-z-repro"
 #   LABEL               optional note printed with the tables (e.g. "quiet machine")
 #
 # prepare (untimed; whatever already exists in WORK is kept, so a second call only times):
@@ -37,7 +37,7 @@ main() {
   sizes=${3:-"20000 100000"}
   work=${WORK:-$build/peers_window}
   stages=${STAGES:-"prepare time"}
-  variants=${GRAINFLOW_VARIANTS:-"np1-dynamic-z np2-dynamic-z np2-static-x np2-static-z np1-dynamic-z-repro np2-dynamic-z-repro"}
+  variants=${GRAINFLOW_VARIANTS:-"np1-dynamic-z np2-dynamic-z np2-static-x np2-static-z np2-dynamic-x np1-dynamic-z-repro np2-dynamic-z-repro"}
   grainflow=$build/insitu/grainflow
   peers_src=$repo/../shared/peers
   nopen=2000  # run_all.sh's NOPEN: the peers' restart is written this many steps after opening
