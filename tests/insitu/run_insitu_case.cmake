@@ -170,12 +170,19 @@ endfunction()
 
 # The ranks that own particles in the last row of a run's diagnostics.csv (written at the last
 # step, that of the last image), and how many ranks there are in it.
-function(ranks_with_particles run out_var)
+# The ranks owning at least one `per_thousand`th of the particles at the run's last row (at
+# least one particle), from its diagnostics.csv.
+function(ranks_with_particles run per_thousand out_var)
   file(STRINGS "${OUT}/${run}/diagnostics.csv" lines)
   list(GET lines 0 header)
   list(GET lines -1 last)
   string(REPLACE "," ";" names "${header}")
   string(REPLACE "," ";" values "${last}")
+  list(FIND names "particles" total_column)
+  if(total_column LESS 0)
+    message(FATAL_ERROR "${OUT}/${run}/diagnostics.csv: no column particles")
+  endif()
+  list(GET values ${total_column} total)
   set(ranks)
   math(EXPR top "${NP} - 1")
   foreach(r RANGE ${top})
@@ -184,7 +191,9 @@ function(ranks_with_particles run out_var)
       message(FATAL_ERROR "${OUT}/${run}/diagnostics.csv: no column particles_${r}")
     endif()
     list(GET values ${column} count)
-    if(count GREATER 0)
+    math(EXPR scaled "1000 * ${count}")
+    math(EXPR least "${per_thousand} * ${total}")
+    if(count GREATER 0 AND NOT scaled LESS least)
       list(APPEND ranks ${r})
     endif()
   endforeach()
@@ -221,14 +230,17 @@ if(MODE STREQUAL "pipelines")
     # Every rank that owns particles at the end shows them in its colour: solid areas
     # (particles; --solid leaves out the boxes' outlines in the same colours) in the domain,
     # left of the labels. The dynamic planes follow measured times, so how many a rank owns
-    # varies from run to run; a thin top slab may hold a single sphere, about 17 solid pixels
-    # (0.0002 of the region), so 0.0001 each.
-    ranks_with_particles(run owning)
-    list(LENGTH owning n_owning)
+    # varies from run to run. A slab left with a sphere or two may have them hidden behind the
+    # bed (seen: one sphere of 400, no pixel), so the image is asked only for the ranks owning
+    # at least 2 % of the particles (8 of 400, about 140 solid pixels), at 0.0001 of the
+    # region each; the extracts' check sees every rank's particles.
+    ranks_with_particles(run 1 any_owning)
+    list(LENGTH any_owning n_owning)
     if(n_owning LESS 2)
       message(FATAL_ERROR "${OUT}/run: ${n_owning} rank(s) own particles at the end; the "
                           "decomposition view would show no subdomains")
     endif()
+    ranks_with_particles(run 20 owning)
     palette_args_of("${owning}" 0.0001 rank_hues)
     list(GET images -1 last)
     require_png("${last}" --region 0:0.06:0.55:1 --solid 2 ${rank_hues})
