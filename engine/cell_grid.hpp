@@ -21,8 +21,9 @@ inline double contact_cell_size_m(double max_radius_m) {
 inline constexpr double kMaxGridCells = 2147483647.0;
 
 /// Cells at least `min_cell_size` wide (the largest diameter plus any Verlet skin), so that
-/// every contact is between particles of the same or adjacent cells. Binning costs O(points),
-/// not O(cells): a hopper's box has far more cells than particles.
+/// every contact is between particles of the same or adjacent cells. Binning and the candidate
+/// loop cost O(points + cells): each rank's grid covers only its particles' bounding box
+/// (engine/grid_region), where the cells are a few times the points.
 class CellGrid {
  public:
   CellGrid(const Vec3& lo, const Vec3& hi, double min_cell_size_m);
