@@ -32,6 +32,7 @@ add_library(grainflow_engine
   output_file.cpp
   particle_generator.cpp
   particle_store.cpp
+  phase_clock.cpp
   progress_log.cpp
   reference_lattice.cpp
   run.cpp

@@ -7,6 +7,7 @@
 #include <memory>
 #include <optional>
 #include <sstream>
+#include <string>
 #include <vector>
 
 #include "engine/checkpoint.hpp"
@@ -269,6 +270,7 @@ void summarise_end(Simulation& sim, const MemoryNow& before, RunSummary& s) {
           : 0;
   s.kinetic_energy_final_j = sim.kinetic_energy_j();
   s.rebalances = sim.rebalances();
+  s.phases = phase_spreads(sim.phase_clock(), comm);
   s.resident_before_particles_bytes = before.resident;
   s.peak_resident_bytes = sum(static_cast<double>(peak_resident_bytes()), comm);
   s.anonymous_before_particles_bytes = before.anonymous;
@@ -336,6 +338,19 @@ RunSummary run_case(const CaseConfig& config, MPI_Comm comm,
   return s;
 }
 
+namespace {
+// {"predict": [min, mean, max], ...}: each phase's wall seconds over the ranks.
+std::string phases_json(const std::array<PhaseSpread, kPhaseCount>& phases) {
+  std::ostringstream out;
+  out << std::setprecision(6) << "{";
+  for (std::size_t k = 0; k < kPhaseCount; ++k)
+    out << (k ? ", " : "") << '"' << phase_name(static_cast<Phase>(k)) << "\": [" << phases[k].min_s
+        << ", " << phases[k].mean_s << ", " << phases[k].max_s << "]";
+  out << "}";
+  return out.str();
+}
+}  // namespace
+
 void write_summary_json(const RunSummary& s, const std::filesystem::path& file) {
   std::ostringstream out;
   out << std::setprecision(10);
@@ -353,6 +368,7 @@ void write_summary_json(const RunSummary& s, const std::filesystem::path& file) 
       << "  \"imbalance_final\": " << s.imbalance_final << ",\n"
       << "  \"rebalances\": " << s.rebalances << ",\n"
       << "  \"neighbour_list_builds\": " << s.list_builds << ",\n"
+      << "  \"phase_wall_time_s\": " << phases_json(s.phases) << ",\n"
       << "  \"peak_resident_bytes\": " << s.peak_resident_bytes << ",\n"
       << "  \"resident_before_particles_bytes\": " << s.resident_before_particles_bytes << ",\n"
       << "  \"peak_anonymous_bytes\": " << s.peak_anonymous_bytes << ",\n"

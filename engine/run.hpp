@@ -12,6 +12,7 @@
 
 #include "engine/case_config.hpp"
 #include "engine/observer.hpp"
+#include "engine/phase_clock.hpp"
 
 namespace grainflow {
 
@@ -30,6 +31,8 @@ struct RunSummary {
   double imbalance_final = 1;  ///< max / mean compute time over ranks, last load window
   std::int64_t rebalances = 0;
   std::int64_t list_builds = 0;  ///< neighbour-list builds in this run
+  /// Wall time of each phase of the time loop over the ranks (engine/phase_clock.hpp).
+  std::array<PhaseSpread, kPhaseCount> phases{};
   // Memory, summed over ranks: the peak resident size, what was resident before the particles
   // were made (libraries, MPI), the same two of the anonymous memory (heap and private
   // mappings, without the shared libraries' pages), and the engine's particle, contact and

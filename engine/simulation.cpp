@@ -183,6 +183,7 @@ void Simulation::rebuild(double& comm_s, bool rekey) {
   double start = wall_time_s();
   exchange_.migrate(store_, decomposition_);
   comm_s += wall_time_s() - start;
+  clock_.stamp(Phase::kMigrate);
   if (config_.decomposition.reproducible) {
     if (rekey) {
       assign_order_keys(store_, *locality_);
@@ -192,13 +193,16 @@ void Simulation::rebuild(double& comm_s, bool rekey) {
     resort();
     last_resort_step_ = step_;
   }
+  clock_.stamp(Phase::kResort);
   start = wall_time_s();
   exchange_.build_ghosts(store_, decomposition_, cell_size_m_);
   comm_s += wall_time_s() - start;
+  clock_.stamp(Phase::kGhostBuild);
   fit_grid_to_particles();
   // Migration's and the ghost build's buffers are gone; the list is about to be made anew.
   release_free_heap_pages();
   list_.build(store_, *grid_, *wall_index_, walls_, time_s_, config_.decomposition.reproducible);
+  clock_.stamp(Phase::kListBuild);
 }
 
 void Simulation::rebuild_collectively(double& comm_s, bool rekey) {
@@ -206,6 +210,7 @@ void Simulation::rebuild_collectively(double& comm_s, bool rekey) {
   const double start = wall_time_s();
   add_memory_sample();
   comm_s += wall_time_s() - start;
+  clock_.stamp(Phase::kBuildAgree);
 }
 
 void Simulation::add_memory_sample() {
@@ -225,6 +230,7 @@ Simulation::GhostWait Simulation::evaluate_forces(double spring_dt_s, bool ghost
   ContactCounts counts;
   try {
     counts = forces_.compute_local(store_, list_, time_s_, spring_dt_s);
+    clock_.stamp(Phase::kLocalPairs);
   } catch (...) {
     if (ghosts_in_flight) exchange_.finish_ghost_update(store_);  // no message left pending
     throw;
@@ -235,14 +241,17 @@ Simulation::GhostWait Simulation::evaluate_forces(double spring_dt_s, bool ghost
     const double wall_start = wall_time_s(), cpu_start = thread_cpu_time_s();
     exchange_.finish_ghost_update(store_);
     wait = {wall_time_s() - wall_start, thread_cpu_time_s() - cpu_start};
+    clock_.stamp(Phase::kGhostWait);
   }
   counts.particle_pairs += forces_.add_remaining_pairs(store_, list_, spring_dt_s);
+  clock_.stamp(Phase::kGhostPairs);
   last_contacts_ = counts;
   return wait;
 }
 
 void Simulation::notify_start() {
   started_ = true;
+  clock_.mark();
   double comm_s = 0;
   rebuild_collectively(comm_s, !keys_loaded_);
   if (restarted_) {
@@ -290,6 +299,7 @@ bool Simulation::rebuild_due(double max_displacement2_m2) {
   bool planes_moved = false;
   if (balancer_.due(step_))
     collectively([&] { planes_moved = balancer_.rebalance_if_needed(store_, decomposition_); });
+  clock_.stamp(Phase::kRebalance);
   // The list measures displacements from its build positions rounded to single precision,
   // each off by at most kBuildPositionRounding |x|, and |x| is bounded by the domain's corners.
   const double largest_x_m =
@@ -300,22 +310,26 @@ bool Simulation::rebuild_due(double max_displacement2_m2) {
 
 void Simulation::step() {
   if (!started_) notify_start();
+  clock_.mark();
   double compute_s = thread_cpu_time_s();
   integrator_->predict(store_, dt_s_);
   ++step_;
   time_s_ = static_cast<double>(step_) * dt_s_;  // not a running sum, which drifts
   compute_s = thread_cpu_time_s() - compute_s;
+  clock_.stamp(Phase::kPredict);
   // The ghosts' new x, v, w travel while this rank checks its state and waits in the reduction
   // (MPI moves them there), and while it evaluates what reads no ghost.
   double start = wall_time_s();
   exchange_.start_ghost_update(store_);
   double comm_s = wall_time_s() - start;
+  clock_.stamp(Phase::kGhostPost);
 
   const double check_start = thread_cpu_time_s();
   double moved2 = 0;
   std::string failure = std::exchange(pending_failure_, {});
   if (failure.empty()) failure = check_state(moved2);
   compute_s += thread_cpu_time_s() - check_start;
+  clock_.stamp(Phase::kCheck);
 
   // Compute time excludes every MPI call: waiting ranks poll, which thread CPU time would count
   // as work.
@@ -325,6 +339,7 @@ void Simulation::step() {
   try {
     moved2 = agree_on_failures_and_displacement(failure, moved2);
     comm_s += wall_time_s() - start;
+    clock_.stamp(Phase::kReduce);
     rebuilding = rebuild_due(moved2) || rekey;
   } catch (...) {
     exchange_.finish_ghost_update(store_);  // no message left pending
@@ -334,6 +349,7 @@ void Simulation::step() {
     start = wall_time_s();
     exchange_.finish_ghost_update(store_);  // superseded by the new ghosts
     comm_s += wall_time_s() - start;
+    clock_.stamp(Phase::kGhostWait);
     // The CPU time of a build less its messages (polled, so CPU time there is wall time).
     const double build_start = thread_cpu_time_s();
     double build_comm_s = 0;
@@ -351,11 +367,13 @@ void Simulation::step() {
     pending_failure_ = step_context() + e.what();
   }
   if (pending_failure_.empty()) integrator_->correct(store_, dt_s_);
+  clock_.stamp(Phase::kCorrect);
   comm_s += wait.wall_s;
   last_compute_time_s_ = compute_s + (thread_cpu_time_s() - forces_start - wait.cpu_s);
   last_comm_time_s_ = comm_s;
   balancer_.record(last_compute_time_s_, store_);
   for (Observer* o : observers_) o->on_step(view());
+  clock_.stamp(Phase::kObservers);
 }
 
 void Simulation::run_until(double end_time_s) {

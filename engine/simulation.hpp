@@ -22,6 +22,7 @@
 #include "engine/neighbor_list.hpp"
 #include "engine/observer.hpp"
 #include "engine/particle_store.hpp"
+#include "engine/phase_clock.hpp"
 #include "engine/wall_index.hpp"
 #include "engine/walls.hpp"
 
@@ -99,6 +100,8 @@ class Simulation {
   /// Collective: max / mean compute time over ranks in the last complete load window (the
   /// current one if none has completed).
   double final_imbalance() { return balancer_.final_imbalance(); }
+  /// This rank's wall time in each phase of the time loop so far.
+  const PhaseClock& phase_clock() const { return clock_; }
 
   /// Steps between re-sorts of the locals in cell order (memory locality), at the first
   /// neighbour-list build after that many steps. In reproducible mode, the steps between new
@@ -169,6 +172,7 @@ class Simulation {
   bool started_ = false;
   bool restarted_ = false;  // the state came from a checkpoint, forces and all
   int stop_ = 0;            // the stop request every rank agreed on
+  PhaseClock clock_;
 };
 
 /// Every size-th particle of `all`, starting at this rank's index: a share for the Simulation

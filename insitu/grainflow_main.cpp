@@ -90,6 +90,7 @@ void print_done(const grainflow::RunSummary& s) {
               << " s wall" << (s.restarted_from.empty() ? "" : " (restarted: filled before)")
               << "; discharge from t = " << s.gate_open_time_s << " s, " << s.discharge_wall_time_s
               << " s wall" << std::endl;
+  grainflow::print_phase_table(s.phases, std::cout);
 }
 
 // The one line a stopped run ends with: why, the checkpoint, and the command that continues it.
