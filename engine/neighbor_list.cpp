@@ -3,7 +3,10 @@
 #include <algorithm>
 #include <array>
 #include <limits>
+#include <memory>
+#include <span>
 #include <stdexcept>
+#include <type_traits>
 #include <utility>
 
 #include "engine/canonical_order.hpp"
@@ -47,7 +50,7 @@ std::int32_t slot_of(const ContactHistory& h, std::size_t owner, PartnerKey part
 
 // Moves each live slot s to slot dest[s] (an injection of the live slots; -1: not live), in
 // place: cycle by cycle, each spring moved once, with one slot in hand.
-void move_slots(std::vector<Vec3>& springs, std::vector<std::int32_t>& dest, std::size_t width) {
+void move_slots(std::vector<Vec3>& springs, std::span<std::int32_t> dest, std::size_t width) {
   std::array<Vec3, ContactHistory::kMaxWidth> carry;
   const auto slot = [&](std::size_t k) {
     return springs.begin() + static_cast<std::ptrdiff_t>(k * width);
@@ -165,23 +168,40 @@ void NeighborList::build_pairs(const ParticleStore& p, const CellGrid& grid, boo
       ++(locals ? local_only : with_ghosts);
     });
   } else {
-    // A list changes by a few percent between builds; a sixteenth to spare (the pairs are made
-    // anew at every build, so the spare is all they hold beyond their need).
+    // A list changes by a few percent between builds; a sixteenth to spare (the spare is all
+    // the pairs hold beyond their need).
     local_only += local_only / 16 + 64;
     with_ghosts += with_ghosts / 16 + 64;
   }
-  clear_with_room(pairs_, local_only + with_ghosts);
-  PairVector ghost_pairs;  // they go after the pairs of two locals
-  ghost_pairs.reserve(with_ghosts);
-  for_each_pair_in_reach(p, grid, [&](std::uint32_t a, std::uint32_t b, bool locals) {
-    const bool a_first = p.id[a] < p.id[b];
-    const NeighborPair pair{a_first ? a : b, a_first ? b : a, kNoSpring};
-    (locals ? pairs_ : ghost_pairs).push_back(pair);
-  });
-  pairs_at_last_build_ = {pairs_.size(), ghost_pairs.size()};
-  local_only_pairs_ = canonical ? 0 : pairs_.size();
-  pairs_.insert(pairs_.end(), ghost_pairs.begin(), ghost_pairs.end());
-  PairVector().swap(ghost_pairs);  // freed before the slots' lookups and the rest of the build
+  // One array, the pairs of two locals filled from the front and the pairs with a ghost from
+  // the back, so that no second array is made at every build.
+  std::size_t front = 0, back = 0;
+  // Returns how many pairs did not fit in `room`.
+  const auto fill = [&](std::size_t room) {
+    clear_with_room(pairs_, room);
+    pairs_.resize(room);
+    front = 0, back = room;
+    std::size_t missed = 0;
+    for_each_pair_in_reach(p, grid, [&](std::uint32_t a, std::uint32_t b, bool locals) {
+      if (front == back) {
+        ++missed;
+        return;
+      }
+      const bool a_first = p.id[a] < p.id[b];
+      pairs_[locals ? front++ : --back] = {a_first ? a : b, a_first ? b : a, kNoSpring};
+    });
+    return missed;
+  };
+  std::size_t room = local_only + with_ghosts;
+  for (std::size_t missed = fill(room); missed > 0; missed = fill(room))
+    room += missed + missed / 16 + 64;
+  // The pairs with a ghost, in the order they were found, right after the pairs of two locals.
+  std::reverse(pairs_.begin() + static_cast<std::ptrdiff_t>(back), pairs_.end());
+  std::copy(pairs_.begin() + static_cast<std::ptrdiff_t>(back), pairs_.end(),
+            pairs_.begin() + static_cast<std::ptrdiff_t>(front));
+  pairs_.resize(front + (room - back));
+  pairs_at_last_build_ = {front, room - back};
+  local_only_pairs_ = canonical ? 0 : front;
   if (canonical) sort_canonically(pairs_, p);
   trim(pairs_);
   for (NeighborPair& pair : pairs_)
@@ -298,28 +318,52 @@ void NeighborList::hand_history_back(ParticleStore& p) {
   HistoryLayout h = history_layout(p);
   const auto width = static_cast<std::size_t>(width_);
   begun_ = springs_.size() - std::min(springs_.size(), slots_at_build_);
-  std::vector<std::int32_t> dest(springs_.size() / width, -1);
+  // A block smaller than a huge page faults back in page by page when made anew (about 10 us a
+  // 4 kB page on a paravirtualised VM: 3 ms a build at 20k spheres), so the pairs are made
+  // into the same storage at the next build, and until then it holds the slots' destinations.
+  // A larger block comes back as a few huge pages (LargePageAllocator), so it is freed: not
+  // held through migration and the ghost build, beside the histories.
+  pairs_.clear();
+  if (pairs_.capacity() * sizeof(NeighborPair) >= LargePageAllocator<NeighborPair>::kHugePageBytes)
+    PairVector().swap(pairs_);
+  local_only_pairs_ = 0;
+  std::vector<std::int32_t> own_dest;
+  const std::span<std::int32_t> dest = scratch_from_pairs(springs_.size() / width, own_dest);
+  std::fill(dest.begin(), dest.end(), -1);
   for (std::size_t e = 0; e < h.slot_of_entry.size(); ++e)
     dest[static_cast<std::size_t>(h.slot_of_entry[e])] = static_cast<std::int32_t>(e);
   std::vector<std::int32_t>().swap(h.slot_of_entry);
-  // The pairs are rebuilt at the next build: they are not held through migration, the
-  // re-sort and the ghost build, where the histories are back.
-  PairVector().swap(pairs_);
-  local_only_pairs_ = 0;
   move_slots(springs_, dest, width);
   sample_memory_peak();  // the other moment of the peak: the slots and the new partners
   springs_.resize(h.partners.size() * width);
   // The springs' storage goes to the histories and comes back at the next build: the room it
   // keeps is what they need until then, not what it once had (a checkpoint's read leaves a
-  // quarter). Copied now, while the pairs are freed, the copy does not raise the peak.
+  // quarter). The copy holds the springs twice, so the pairs' storage goes first (the next
+  // build makes it anew, once), and the copy does not raise the peak.
   const std::size_t room = h.partners.capacity() * width;
   if (springs_.capacity() > room + room / 16) {
+    PairVector().swap(pairs_);
     reallocate(springs_, room);
   }
   p.history.assign(h.counts, std::move(h.partners), std::move(springs_));
   springs_ = {};
   std::vector<std::int32_t>().swap(free_slots_);
   built_ = false;
+}
+
+std::span<std::int32_t> NeighborList::scratch_from_pairs(std::size_t n,
+                                                         std::vector<std::int32_t>& fallback) {
+  static_assert(std::is_trivially_destructible_v<NeighborPair> &&
+                alignof(NeighborPair) >= alignof(std::int32_t));
+  if (!pairs_.empty()) throw std::logic_error("NeighborList: scratch from pairs in use");
+  if (pairs_.capacity() * sizeof(NeighborPair) < n * sizeof(std::int32_t)) {
+    fallback.resize(n);
+    return fallback;
+  }
+  // The storage holds no pair now: ints may live in it until the next build makes pairs there.
+  auto* ints = reinterpret_cast<std::int32_t*>(static_cast<void*>(pairs_.data()));
+  std::uninitialized_fill_n(ints, n, 0);
+  return {ints, n};
 }
 
 double NeighborList::max_displacement2_m2(const ParticleStore& p) const {

@@ -123,6 +123,9 @@ class NeighborList {
   std::size_t history_room(std::size_t local_entries) const {
     return local_entries + ghost_entries_ + local_entries / 32 + 64;
   }
+  /// n ints in the pairs' storage, which is kept between builds but holds no pair between
+  /// hand_history_back and build (or in `fallback` when it is too small).
+  std::span<std::int32_t> scratch_from_pairs(std::size_t n, std::vector<std::int32_t>& fallback);
   void adopt_springs(ContactHistory& h);
   void order_slots_as_list();
 

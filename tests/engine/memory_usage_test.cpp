@@ -1,9 +1,13 @@
 #include "engine/memory_usage.hpp"
 
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 
+#include <algorithm>
 #include <cstdint>
+#include <fstream>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "engine/large_page_allocator.hpp"
@@ -35,6 +39,29 @@ TEST(LargePageAllocator, HandsALargeBlockBackToTheSystemWhenFreed) {
       held_and_left_mib<std::vector<std::uint64_t, LargePageAllocator<std::uint64_t>>>(64 * kMiB);
   EXPECT_GT(held, 60.0) << "the block was not resident while held";
   EXPECT_LT(left, 4.0) << "the freed block stayed resident";
+}
+
+// Only the aligned 2 MB ranges of a mapping can be huge pages: a large block starts on one.
+// Where the kernel gives huge pages on advice, touching 16 MB then takes a handful of faults,
+// not 4096.
+TEST(LargePageAllocator, ALargeBlockStartsOnAHugePageAndFaultsInAsHugePages) {
+  LargePageAllocator<std::uint64_t> a;
+  const std::size_t n = 16 * kMiB / 8 + 123;  // not a whole number of huge pages
+  std::uint64_t* p = a.allocate(n);
+  EXPECT_EQ(reinterpret_cast<std::uintptr_t>(p) % (2 * kMiB), 0u);
+  rusage before{};
+  getrusage(RUSAGE_SELF, &before);
+  std::fill(p, p + n, 7);
+  rusage after{};
+  getrusage(RUSAGE_SELF, &after);
+  EXPECT_EQ(p[n - 1], 7u);
+  a.deallocate(p, n);
+  std::ifstream thp("/sys/kernel/mm/transparent_hugepage/enabled");
+  std::string modes;
+  std::getline(thp, modes);
+  if (modes.find("[never]") != std::string::npos || modes.empty())
+    GTEST_SKIP() << "transparent huge pages are off here";
+  EXPECT_LT(after.ru_minflt - before.ru_minflt, 64) << "the block faulted in as 4 kB pages";
 }
 
 TEST(LargePageAllocator, SmallBlocksComeFromTheHeap) {

@@ -133,6 +133,28 @@ TEST(NeighborList, CanonicalOrderFollowsTheOrderKeys) {
   EXPECT_TRUE(partners_met_in_canonical_order(f.s, f.list.pairs()));
 }
 
+// A build is made into the room the last one left (a sixteenth to spare): one with far more
+// pairs, after the particles crowded together, must still list every pair, locals first.
+TEST(NeighborList, ABuildWithFarMorePairsThanTheLastListsThemAll) {
+  Fixture f;
+  f.list.build(f.s, f.grid, f.index, f.walls, 0.0, false);
+  const std::size_t before = f.list.pairs().size();
+  f.list.hand_history_back(f.s);
+  const Vec3 centre = 0.5 * (kLo + kHi);
+  for (std::size_t i = 0; i < f.s.size(); ++i) f.s.x[i] = centre + 0.8 * (f.s.x[i] - centre);
+  f.list.build(f.s, f.grid, f.index, f.walls, 0.0, false);
+  std::set<std::pair<std::uint64_t, std::uint64_t>> listed;
+  for (const NeighborPair& p : f.list.pairs()) listed.insert({f.s.id[p.i], f.s.id[p.j]});
+  EXPECT_EQ(listed.size(), f.list.pairs().size()) << "a pair listed twice";
+  EXPECT_EQ(listed, brute_force(f.s, kSkin));
+  EXPECT_GT(f.list.pairs().size(), before + before / 4) << "not crowded enough to prove anything";
+  const std::size_t n_local = f.s.n_local();
+  for (const NeighborPair& p : f.list.pairs(ListPart::kLocalOnly))
+    EXPECT_TRUE(p.i < n_local && p.j < n_local);
+  for (const NeighborPair& p : f.list.pairs(ListPart::kRest))
+    EXPECT_FALSE(p.i < n_local && p.j < n_local);
+}
+
 // The pairs of two locals come first, so that they can be evaluated while the ghosts are in
 // flight; in canonical order there is one part only.
 TEST(NeighborList, PutsThePairsOfTwoLocalsFirst) {
