@@ -32,6 +32,7 @@ add_library(grainflow_engine
   output_file.cpp
   particle_generator.cpp
   particle_store.cpp
+  memory_peak_sum.cpp
   phase_clock.cpp
   progress_log.cpp
   reference_lattice.cpp

@@ -367,6 +367,9 @@ std::span<std::int32_t> NeighborList::scratch_from_pairs(std::size_t n,
 }
 
 double NeighborList::max_displacement2_m2(const ParticleStore& p) const {
+  // A build that failed part way has no positions: as good as moved (the failure stops the run
+  // at the next reduction anyway).
+  if (x_at_build_.size() != n_local_) return std::numeric_limits<double>::infinity();
   double max2 = 0;
   for (std::size_t i = 0; i < n_local_; ++i)
     max2 = std::max(max2, (p.x[i] - x_at_build_[i].cast<double>()).squaredNorm());

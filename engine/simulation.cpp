@@ -121,6 +121,7 @@ Simulation::Simulation(const CaseConfig& config, ParticleStore locals, std::int6
                                                          wall_pair(config).restitution < 1)),
       exchange_(comm),
       balancer_(config.decomposition, comm),
+      memory_peak_(comm),
       step_(step),
       time_s_(static_cast<double>(step) * config.time_step_s),
       last_resort_step_(step),
@@ -176,7 +177,7 @@ void Simulation::fit_grid_to_particles() {
   grid_box_ = *region;
 }
 
-void Simulation::rebuild(double& comm_s, bool rekey) {
+void Simulation::exchange_for_build(double& comm_s, bool rekey) {
   // The springs go back to their owners, which may now move to other ranks.
   list_.hand_history_back(store_);
   store_.clear_ghosts();
@@ -198,32 +199,34 @@ void Simulation::rebuild(double& comm_s, bool rekey) {
   exchange_.build_ghosts(store_, decomposition_, cell_size_m_);
   comm_s += wall_time_s() - start;
   clock_.stamp(Phase::kGhostBuild);
+}
+
+void Simulation::build_list() {
   fit_grid_to_particles();
   // Migration's and the ghost build's buffers are gone; the list is about to be made anew.
   release_free_heap_pages();
   list_.build(store_, *grid_, *wall_index_, walls_, time_s_, config_.decomposition.reproducible);
-  clock_.stamp(Phase::kListBuild);
 }
 
-void Simulation::rebuild_collectively(double& comm_s, bool rekey) {
-  collectively([&] { rebuild(comm_s, rekey); });
-  const double start = wall_time_s();
-  add_memory_sample();
-  comm_s += wall_time_s() - start;
+void Simulation::rebuild(double& comm_s, bool rekey) {
+  collectively([&] { exchange_for_build(comm_s, rekey); });
+  clock_.stamp(Phase::kBuildAgree);
+  // The list is this rank's own work, with no message: a failure in it is reported at the next
+  // step's reduction, as a force evaluation's is. A rank whose build takes longer (more
+  // particles, fewer contacts) then catches up in the forces instead of holding the others
+  // here, so that the build's imbalance and the forces' cancel rather than add up.
+  try {
+    build_list();
+  } catch (const std::exception& e) {
+    pending_failure_ = step_context() + e.what();
+  }
+  clock_.stamp(Phase::kListBuild);
+  memory_peak_.start_sample();
   clock_.stamp(Phase::kBuildAgree);
 }
 
-void Simulation::add_memory_sample() {
-  // Each rank's memory peaks at its builds, which are at the same steps on every rank.
-  const auto mine = static_cast<double>(take_recent_peak_anonymous_bytes());
-  double total = 0;
-  MPI_Allreduce(&mine, &total, 1, MPI_DOUBLE, MPI_SUM, comm_);
-  peak_total_anonymous_bytes_ = std::max(peak_total_anonymous_bytes_, total);
-}
-
 double Simulation::peak_total_anonymous_bytes() {
-  add_memory_sample();
-  return peak_total_anonymous_bytes_;
+  return memory_peak_.peak_bytes();
 }
 
 Simulation::GhostWait Simulation::evaluate_forces(double spring_dt_s, bool ghosts_in_flight) {
@@ -253,7 +256,10 @@ void Simulation::notify_start() {
   started_ = true;
   clock_.mark();
   double comm_s = 0;
-  rebuild_collectively(comm_s, !keys_loaded_);
+  rebuild(comm_s, !keys_loaded_);
+  collectively([&] {
+    if (!pending_failure_.empty()) throw RunError(std::exchange(pending_failure_, {}));
+  });
   if (restarted_) {
     // The saved accelerations and springs are those the uninterrupted run had after its last
     // correction; evaluating forces here would rotate every spring once more.
@@ -353,7 +359,7 @@ void Simulation::step() {
     // The CPU time of a build less its messages (polled, so CPU time there is wall time).
     const double build_start = thread_cpu_time_s();
     double build_comm_s = 0;
-    rebuild_collectively(build_comm_s, rekey);
+    rebuild(build_comm_s, rekey);
     comm_s += build_comm_s;
     compute_s += std::max(0.0, thread_cpu_time_s() - build_start - build_comm_s);
   }
@@ -362,7 +368,7 @@ void Simulation::step() {
   // named, so that a step stays one collective.
   GhostWait wait;
   try {
-    wait = evaluate_forces(dt_s_, !rebuilding);
+    if (pending_failure_.empty()) wait = evaluate_forces(dt_s_, !rebuilding);  // else no list
   } catch (const std::exception& e) {
     pending_failure_ = step_context() + e.what();
   }

@@ -19,6 +19,7 @@
 #include "engine/exchange.hpp"
 #include "engine/integrator.hpp"
 #include "engine/load_balance.hpp"
+#include "engine/memory_peak_sum.hpp"
 #include "engine/neighbor_list.hpp"
 #include "engine/observer.hpp"
 #include "engine/particle_store.hpp"
@@ -114,12 +115,15 @@ class Simulation {
   void place_initial_planes();
   bool rebuild_due(double max_displacement2_m2);
   bool rekey_due() const;
-  /// Migration, ghosts and lists anew; with `rekey`, new order keys (reproducible mode).
+  /// Migration, ghosts and lists anew; with `rekey`, new order keys (reproducible mode). A
+  /// failure in the messages stops every rank at once; one in the list is left in
+  /// pending_failure_ for the next reduction. The ranks' memory at the build goes to
+  /// memory_peak_.
   void rebuild(double& comm_s, bool rekey);
-  /// rebuild() on every rank, a failure on one stopping all; then the ranks' memory at the
-  /// build summed into peak_total_anonymous_bytes_.
-  void rebuild_collectively(double& comm_s, bool rekey);
-  void add_memory_sample();
+  /// The build's messages: springs back to their owners, migration, the re-sort, ghosts.
+  void exchange_for_build(double& comm_s, bool rekey);
+  /// The grid and the neighbour list over the locals and ghosts.
+  void build_list();
   /// Makes the cell grid (and wall index) anew when the particles have outgrown it or need
   /// far less of it (grid_region).
   void fit_grid_to_particles();
@@ -159,12 +163,12 @@ class Simulation {
   std::unique_ptr<Integrator> integrator_;
   Exchange exchange_;
   LoadBalancer balancer_;
-  double peak_total_anonymous_bytes_ = 0;  // sums over ranks at one build, the largest
+  MemoryPeakSum memory_peak_;
   std::vector<Observer*> observers_;
   std::int64_t step_ = 0;
   double time_s_ = 0;
   std::int64_t last_resort_step_ = 0;
-  std::string pending_failure_;  // this rank's failure in the last force evaluation
+  std::string pending_failure_;  // this rank's failure in the last list build or forces
   ContactCounts last_contacts_;
   std::optional<double> gate_open_time_s_;  // schedule_gate_removal's time, for observers
   double last_compute_time_s_ = 0;
