@@ -128,6 +128,13 @@ void ContactHistory::clear_entries() {
   live_ = 0;
 }
 
+std::vector<PartnerKey> ContactHistory::take_partner_storage() {
+  std::vector<PartnerKey> storage = std::exchange(partner_, {});
+  storage.clear();
+  clear_entries();
+  return storage;
+}
+
 // Empties the history and lays out counts[i] entries per particle, contiguous in particle
 // order; returns the total.
 std::size_t ContactHistory::set_runs(std::span<const std::uint32_t> counts) {

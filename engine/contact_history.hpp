@@ -85,6 +85,9 @@ class ContactHistory {
   void copy_particle(std::size_t dst, const ContactHistory& from, std::size_t src);
   /// Empties every particle's entries and frees their storage.
   void clear_entries();
+  /// As clear_entries, but the partners' storage is handed over (empty, its capacity kept) for
+  /// the caller to reuse rather than freed.
+  std::vector<PartnerKey> take_partner_storage();
   /// Replaces every particle's entries by counts[i] zero entries, contiguous in particle
   /// order, for the caller to fill through partners_to_fill / springs_to_fill.
   void assign_counts(std::span<const std::uint32_t> counts);

@@ -137,8 +137,9 @@ void NeighborList::build(ParticleStore& p, CellGrid& grid, const WallIndex& wall
   // The slots are the histories' springs; their partners go now, and the histories fill again
   // at store_history() or hand_history_back(). Memory peaks here (pairs, slots and partners).
   sample_memory_peak();
-  p.history.clear_entries();
-  order_slots_as_list();
+  std::vector<PartnerKey> scratch = p.history.take_partner_storage();
+  order_slots_as_list(scratch);
+  std::vector<PartnerKey>().swap(scratch);
   x_at_build_.resize(n_local_);
   for (std::size_t i = 0; i < n_local_; ++i) x_at_build_[i] = p.x[i].cast<float>();
   slots_at_build_ = springs_.size();
@@ -208,12 +209,18 @@ void NeighborList::build_pairs(const ParticleStore& p, const CellGrid& grid, boo
     pair.slot = slot_of(p.history, pair.i, particle_key(p.id[pair.j]));
 }
 
-void NeighborList::order_slots_as_list() {
+void NeighborList::order_slots_as_list(std::vector<PartnerKey>& scratch) {
   // The adopted slots are in the histories' order (by owner, then partner); the force loop
   // walks the pairs, then each local's walls, and reads every slot it meets: in that order the
   // slots stream through the cache, as the copied slots of the old list did.
   const auto width = static_cast<std::size_t>(width_);
-  std::vector<std::int32_t> dest(springs_.size() / width, -1);
+  // The destinations live in the partners' storage, which is free now (the same size, the same
+  // moment): not a fresh block that would fault in page by page. An int32 may be read and
+  // written through the storage of the uint32 it shares its representation with.
+  scratch.resize(springs_.size() / width);
+  const std::span<std::int32_t> dest(reinterpret_cast<std::int32_t*>(scratch.data()),
+                                     scratch.size());
+  std::fill(dest.begin(), dest.end(), -1);
   std::int32_t next = 0;
   const auto renumber = [&](std::int32_t& slot) {
     if (slot == kNoSpring) return;
@@ -272,13 +279,17 @@ NeighborList::HistoryLayout NeighborList::history_layout(const ParticleStore& p)
   for (std::size_t i = 0; i < n_local_; ++i)
     for (std::uint32_t c = wall_begin_[i]; c < wall_begin_[i + 1]; ++c)
       h.counts[i] += wall_candidates_[c].slot != kNoSpring;
-  std::vector<std::uint32_t> start(p.size() + 1, 0);
-  for (std::size_t i = 0; i < p.size(); ++i) start[i + 1] = start[i] + h.counts[i];
-  const std::size_t total = start.back();
+  // next[i] starts at owner i's first entry and ends at its last's successor, so that owner
+  // i's entries are [next[i] - counts[i], next[i]) once all are put.
+  std::vector<std::uint32_t> next(p.size());
+  std::uint32_t total = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    next[i] = total;
+    total += h.counts[i];
+  }
   h.partners.reserve(history_room(total));
   h.partners.resize(total);
   h.slot_of_entry.resize(total);
-  std::vector<std::uint32_t> next(start.begin(), start.end() - 1);
   const auto put = [&](std::size_t i, PartnerKey key, std::int32_t slot) {
     const std::uint32_t e = next[i]++;
     h.partners[e] = key;
@@ -292,12 +303,14 @@ NeighborList::HistoryLayout NeighborList::history_layout(const ParticleStore& p)
       if (wall_candidates_[c].slot != kNoSpring)
         put(i, wall_key(wall_candidates_[c].wall), wall_candidates_[c].slot);
   // Insertion sort by key: a particle owns a handful of contacts.
-  for (std::size_t i = 0; i < n_local_; ++i)
-    for (std::uint32_t s = start[i] + 1; s < start[i + 1]; ++s)
-      for (std::uint32_t u = s; u > start[i] && h.partners[u] < h.partners[u - 1]; --u) {
+  for (std::size_t i = 0; i < n_local_; ++i) {
+    const std::uint32_t first = next[i] - h.counts[i];
+    for (std::uint32_t s = first + 1; s < next[i]; ++s)
+      for (std::uint32_t u = s; u > first && h.partners[u] < h.partners[u - 1]; --u) {
         std::swap(h.partners[u], h.partners[u - 1]);
         std::swap(h.slot_of_entry[u], h.slot_of_entry[u - 1]);
       }
+  }
   return h;
 }
 
@@ -318,14 +331,12 @@ void NeighborList::hand_history_back(ParticleStore& p) {
   HistoryLayout h = history_layout(p);
   const auto width = static_cast<std::size_t>(width_);
   begun_ = springs_.size() - std::min(springs_.size(), slots_at_build_);
-  // A block smaller than a huge page faults back in page by page when made anew (about 10 us a
-  // 4 kB page on a paravirtualised VM: 3 ms a build at 20k spheres), so the pairs are made
-  // into the same storage at the next build, and until then it holds the slots' destinations.
-  // A larger block comes back as a few huge pages (LargePageAllocator), so it is freed: not
-  // held through migration and the ghost build, beside the histories.
+  // The pairs' storage holds the slots' destinations now. A block smaller than a huge page
+  // faults back in page by page when made anew (about 10 us a 4 kB page on a paravirtualised
+  // VM: 3 ms a build at 20k spheres), so the next build makes the pairs into it. A larger block
+  // comes back as a few huge pages (LargePageAllocator), so it is freed once the springs have
+  // moved: not held through migration and the ghost build, beside the histories.
   pairs_.clear();
-  if (pairs_.capacity() * sizeof(NeighborPair) >= LargePageAllocator<NeighborPair>::kHugePageBytes)
-    PairVector().swap(pairs_);
   local_only_pairs_ = 0;
   std::vector<std::int32_t> own_dest;
   const std::span<std::int32_t> dest = scratch_from_pairs(springs_.size() / width, own_dest);
@@ -334,6 +345,8 @@ void NeighborList::hand_history_back(ParticleStore& p) {
     dest[static_cast<std::size_t>(h.slot_of_entry[e])] = static_cast<std::int32_t>(e);
   std::vector<std::int32_t>().swap(h.slot_of_entry);
   move_slots(springs_, dest, width);
+  if (pairs_.capacity() * sizeof(NeighborPair) >= LargePageAllocator<NeighborPair>::kHugePageBytes)
+    PairVector().swap(pairs_);
   sample_memory_peak();  // the other moment of the peak: the slots and the new partners
   springs_.resize(h.partners.size() * width);
   // The springs' storage goes to the histories and comes back at the next build: the room it

@@ -127,7 +127,8 @@ class NeighborList {
   /// hand_history_back and build (or in `fallback` when it is too small).
   std::span<std::int32_t> scratch_from_pairs(std::size_t n, std::vector<std::int32_t>& fallback);
   void adopt_springs(ContactHistory& h);
-  void order_slots_as_list();
+  /// Renumbers the slots in the order the force loop meets them; `scratch` is storage to use.
+  void order_slots_as_list(std::vector<PartnerKey>& scratch);
 
   double skin_m_;
   int width_;
