@@ -72,9 +72,9 @@ void move_slots(std::vector<Vec3>& springs, std::span<std::int32_t> dest, std::s
 // Pairs in lexicographic order of (first, second), where first is the place of the pair's
 // canonically earlier particle (engine/canonical_order) and second the other's: each
 // particle then meets its partners in canonical order, before them the pairs in which it is
-// second, after them those in which it is first. A counting sort by first, then each
-// particle's few partners.
-void sort_canonically(PairVector& pairs, const ParticleStore& p) {
+// second, after them those in which it is first. A counting sort by first into `sorted`, then
+// each particle's few partners.
+void sort_canonically(PairVector& pairs, PairVector& sorted, const ParticleStore& p) {
   const std::vector<std::uint32_t> place = canonical_places(p);
   const auto first = [&](const NeighborPair& pair) {
     return std::min(place[pair.i], place[pair.j]);
@@ -86,13 +86,19 @@ void sort_canonically(PairVector& pairs, const ParticleStore& p) {
   std::vector<std::uint32_t> begin(n + 1, 0);
   for (const NeighborPair& pair : pairs) ++begin[first(pair) + 1];
   for (std::size_t k = 0; k < n; ++k) begin[k + 1] += begin[k];
-  PairVector sorted(pairs.size());
+  if (sorted.capacity() < pairs.size()) {
+    // Not grown by doubling; a sixteenth to spare where it is kept for the next build.
+    const std::size_t kept_below = LargePageAllocator<NeighborPair>::kHugePageBytes;
+    const std::size_t n = pairs.size();
+    PairVector().swap(sorted);
+    sorted.reserve(n * sizeof(NeighborPair) < kept_below ? n + n / 16 : n);
+  }
+  sorted.resize(pairs.size());
   std::vector<std::uint32_t> cursor(begin.begin(), begin.end() - 1);
   for (const NeighborPair& pair : pairs) sorted[cursor[first(pair)]++] = pair;
   for (std::size_t k = 0; k < n; ++k)
     std::sort(sorted.begin() + begin[k], sorted.begin() + begin[k + 1],
               [&](const NeighborPair& l, const NeighborPair& r) { return second(l) < second(r); });
-  pairs.swap(sorted);
 }
 }  // namespace
 
@@ -203,7 +209,19 @@ void NeighborList::build_pairs(const ParticleStore& p, const CellGrid& grid, boo
   pairs_.resize(front + (room - back));
   pairs_at_last_build_ = {front, room - back};
   local_only_pairs_ = canonical ? 0 : front;
-  if (canonical) sort_canonically(pairs_, p);
+  if (canonical) {
+    // Below a huge page the sort's array is kept from build to build, as the pairs' storage is,
+    // and the sorted pairs are copied back; above, the sorted array becomes the pairs' (of
+    // exactly their size) and the other is freed.
+    sort_canonically(pairs_, sort_scratch_, p);
+    if (sort_scratch_.capacity() * sizeof(NeighborPair) <
+        LargePageAllocator<NeighborPair>::kHugePageBytes) {
+      std::copy(sort_scratch_.begin(), sort_scratch_.end(), pairs_.begin());
+    } else {
+      pairs_.swap(sort_scratch_);
+      PairVector().swap(sort_scratch_);
+    }
+  }
   trim(pairs_);
   for (NeighborPair& pair : pairs_)
     pair.slot = slot_of(p.history, pair.i, particle_key(p.id[pair.j]));
@@ -393,7 +411,8 @@ std::size_t NeighborList::memory_bytes() const {
   return pairs_.capacity() * sizeof(NeighborPair) + wall_begin_.capacity() * sizeof(std::uint32_t) +
          wall_candidates_.capacity() * sizeof(WallCandidate) + springs_.capacity() * sizeof(Vec3) +
          x_at_build_.capacity() * sizeof(Eigen::Vector3f) +
-         free_slots_.capacity() * sizeof(std::int32_t);
+         free_slots_.capacity() * sizeof(std::int32_t) +
+         sort_scratch_.capacity() * sizeof(NeighborPair);
 }
 
 }  // namespace grainflow

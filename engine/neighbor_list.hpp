@@ -141,8 +141,9 @@ class NeighborList {
   std::vector<WallCandidate> wall_candidates_;
   std::vector<Vec3> springs_;             // width_ per slot
   std::vector<std::int32_t> free_slots_;  // slots of contacts that ended since the build
-  std::size_t ghost_entries_ = 0;         // the ghosts' history entries at the last build
-  std::size_t slots_at_build_ = 0;        // springs_.size() after the build
+  PairVector sort_scratch_;  // the canonical sort's, kept below a huge page (reproducible mode)
+  std::size_t ghost_entries_ = 0;   // the ghosts' history entries at the last build
+  std::size_t slots_at_build_ = 0;  // springs_.size() after the build
   std::size_t begun_ = 0;  // slots added between the last two builds (ended ones are reused)
   std::vector<Eigen::Vector3f> x_at_build_;  // locals' positions at the build, rounded
   // Pairs of two locals and pairs with a ghost at the last build, for sizing the next.
