@@ -89,9 +89,9 @@ void sort_canonically(PairVector& pairs, PairVector& sorted, const ParticleStore
   if (sorted.capacity() < pairs.size()) {
     // Not grown by doubling; a sixteenth to spare where it is kept for the next build.
     const std::size_t kept_below = LargePageAllocator<NeighborPair>::kHugePageBytes;
-    const std::size_t n = pairs.size();
+    const std::size_t want = pairs.size();
     PairVector().swap(sorted);
-    sorted.reserve(n * sizeof(NeighborPair) < kept_below ? n + n / 16 : n);
+    sorted.reserve(want * sizeof(NeighborPair) < kept_below ? want + want / 16 : want);
   }
   sorted.resize(pairs.size());
   std::vector<std::uint32_t> cursor(begin.begin(), begin.end() - 1);
