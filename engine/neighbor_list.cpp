@@ -48,6 +48,13 @@ std::int32_t slot_of(const ContactHistory& h, std::size_t owner, PartnerKey part
   return e < 0 ? kNoSpring : static_cast<std::int32_t>(e);
 }
 
+// Whether an array of n pairs is kept from build to build: below a huge page it would fault
+// back in page by page (about 10 us a 4 kB page on a paravirtualised VM); above it comes back
+// as a few huge pages (LargePageAllocator), so it is freed rather than held beside the rest.
+bool kept_between_builds(std::size_t n_pairs) {
+  return n_pairs * sizeof(NeighborPair) < LargePageAllocator<NeighborPair>::kHugePageBytes;
+}
+
 // Moves each live slot s to slot dest[s] (an injection of the live slots; -1: not live), in
 // place: cycle by cycle, each spring moved once, with one slot in hand.
 void move_slots(std::vector<Vec3>& springs, std::span<std::int32_t> dest, std::size_t width) {
@@ -88,10 +95,9 @@ void sort_canonically(PairVector& pairs, PairVector& sorted, const ParticleStore
   for (std::size_t k = 0; k < n; ++k) begin[k + 1] += begin[k];
   if (sorted.capacity() < pairs.size()) {
     // Not grown by doubling; a sixteenth to spare where it is kept for the next build.
-    const std::size_t kept_below = LargePageAllocator<NeighborPair>::kHugePageBytes;
     const std::size_t want = pairs.size();
     PairVector().swap(sorted);
-    sorted.reserve(want * sizeof(NeighborPair) < kept_below ? want + want / 16 : want);
+    sorted.reserve(kept_between_builds(want) ? want + want / 16 : want);
   }
   sorted.resize(pairs.size());
   std::vector<std::uint32_t> cursor(begin.begin(), begin.end() - 1);
@@ -214,8 +220,7 @@ void NeighborList::build_pairs(const ParticleStore& p, const CellGrid& grid, boo
     // and the sorted pairs are copied back; above, the sorted array becomes the pairs' (of
     // exactly their size) and the other is freed.
     sort_canonically(pairs_, sort_scratch_, p);
-    if (sort_scratch_.capacity() * sizeof(NeighborPair) <
-        LargePageAllocator<NeighborPair>::kHugePageBytes) {
+    if (kept_between_builds(sort_scratch_.capacity())) {
       std::copy(sort_scratch_.begin(), sort_scratch_.end(), pairs_.begin());
     } else {
       pairs_.swap(sort_scratch_);
@@ -363,8 +368,7 @@ void NeighborList::hand_history_back(ParticleStore& p) {
     dest[static_cast<std::size_t>(h.slot_of_entry[e])] = static_cast<std::int32_t>(e);
   std::vector<std::int32_t>().swap(h.slot_of_entry);
   move_slots(springs_, dest, width);
-  if (pairs_.capacity() * sizeof(NeighborPair) >= LargePageAllocator<NeighborPair>::kHugePageBytes)
-    PairVector().swap(pairs_);
+  if (!kept_between_builds(pairs_.capacity())) PairVector().swap(pairs_);
   sample_memory_peak();  // the other moment of the peak: the slots and the new partners
   springs_.resize(h.partners.size() * width);
   // The springs' storage goes to the histories and comes back at the next build: the room it
