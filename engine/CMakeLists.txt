@@ -37,6 +37,7 @@ add_library(grainflow_engine
   progress_log.cpp
   reference_lattice.cpp
   run.cpp
+  scratch_block.cpp
   simulation.cpp
   stl_reader.cpp
   stop_request.cpp

@@ -249,7 +249,8 @@ std::int64_t Exchange::migrate(ParticleStore& p, const Decomposition& d) {
   return sent;
 }
 
-void Exchange::build_ghosts(ParticleStore& p, const Decomposition& d, double cutoff_m) {
+void Exchange::build_ghosts(ParticleStore& p, const Decomposition& d, double cutoff_m,
+                            std::span<std::byte> idle) {
   if (p.n_ghost() != 0) throw std::logic_error("Exchange::build_ghosts with ghosts present");
   if (d.rank_count() != size_ || d.rank() != rank_)
     throw std::logic_error("Exchange::build_ghosts: decomposition does not match the communicator");
@@ -258,22 +259,23 @@ void Exchange::build_ghosts(ParticleStore& p, const Decomposition& d, double cut
   if (!d.boxes_at_least(cutoff_m))
     throw std::logic_error("Exchange::build_ghosts: a box is narrower than the cutoff");
   free_rounds();
+  ScratchBlock buffers(idle);
   for (int axis = 0; axis < 3; ++axis) {
     if (d.grid()[axis] == 1) continue;
     FaceRound& round = rounds_.emplace_back();
     round.axis = axis;
     round.low = d.neighbour(axis, 0);
     round.high = d.neighbour(axis, 1);
-    build_round(p, round, d.my_box(), cutoff_m);
+    build_round(p, round, d.my_box(), cutoff_m, buffers);
   }
   describe_ghost_slots(p);
-  // The build's records carry whole rows and histories; the updates until the next build send
-  // a fraction of that (x, v, w) and receive into the ghost slots, so the buffers are not held.
-  for (std::vector<std::byte>* buffer : {&send_low_, &send_high_, &recv_low_, &recv_high_})
+  // The ghosts may be fewer now: the updates' buffers are made anew, to their size.
+  for (std::vector<std::byte>* buffer : {&send_low_, &send_high_})
     std::vector<std::byte>().swap(*buffer);
 }
 
-void Exchange::build_round(ParticleStore& p, FaceRound& round, const Box& box, double cutoff_m) {
+void Exchange::build_round(ParticleStore& p, FaceRound& round, const Box& box, double cutoff_m,
+                           ScratchBlock& buffers) {
   const int axis = round.axis, low = round.low, high = round.high;
   const double low_band = box.lo[axis] + cutoff_m;
   const double high_band = box.hi[axis] - cutoff_m;
@@ -291,7 +293,7 @@ void Exchange::build_round(ParticleStore& p, FaceRound& round, const Box& box, d
       high_bytes += ghost_size(p, i);
     }
   }
-  // Sizes first (bytes, particles), packing while they travel.
+  // Sizes first (bytes, particles), so that all four buffers are carved at once.
   const std::array<std::int64_t, 2> send_low_meta{static_cast<std::int64_t>(low_bytes),
                                                   static_cast<std::int64_t>(round.send_low.size())};
   const std::array<std::int64_t, 2> send_high_meta{
@@ -300,26 +302,24 @@ void Exchange::build_round(ParticleStore& p, FaceRound& round, const Box& box, d
   post_faces(low, high, halo_tag(axis, 0), std::as_writable_bytes(std::span(recv_low_meta)),
              std::as_writable_bytes(std::span(recv_high_meta)),
              std::as_bytes(std::span(send_low_meta)), std::as_bytes(std::span(send_high_meta)));
-  send_low_.resize(low_bytes);
-  send_high_.resize(high_bytes);
-  std::size_t offset = 0;
-  for (const std::uint32_t i : round.send_low)
-    offset += pack_ghost(p, i, send_low_.data() + offset);
-  offset = 0;
-  for (const std::uint32_t i : round.send_high)
-    offset += pack_ghost(p, i, send_high_.data() + offset);
   wait_all();
 
-  recv_low_.resize(static_cast<std::size_t>(recv_low_meta[0]));
-  recv_high_.resize(static_cast<std::size_t>(recv_high_meta[0]));
-  post_faces(low, high, halo_tag(axis, 1), recv_low_, recv_high_, send_low_, send_high_);
+  const auto [send_low, send_high, recv_low, recv_high] =
+      buffers.carve<4>({low_bytes, high_bytes, static_cast<std::size_t>(recv_low_meta[0]),
+                        static_cast<std::size_t>(recv_high_meta[0])});
+  std::size_t offset = 0;
+  for (const std::uint32_t i : round.send_low) offset += pack_ghost(p, i, send_low.data() + offset);
+  offset = 0;
+  for (const std::uint32_t i : round.send_high)
+    offset += pack_ghost(p, i, send_high.data() + offset);
+  post_faces(low, high, halo_tag(axis, 1), recv_low, recv_high, send_low, send_high);
   round.n_low = static_cast<std::size_t>(recv_low_meta[1]);
   round.n_high = static_cast<std::size_t>(recv_high_meta[1]);
   round.first = p.append_ghosts(round.n_low + round.n_high);
   wait_all();
   const std::size_t min_record = fixed_bytes(p, kGhostBuild) + 1;
-  unpack_all(p, round.first, round.n_low, recv_low_, min_record, unpack_ghost, "halo");
-  unpack_all(p, round.first + round.n_low, round.n_high, recv_high_, min_record, unpack_ghost,
+  unpack_all(p, round.first, round.n_low, recv_low, min_record, unpack_ghost, "halo");
+  unpack_all(p, round.first + round.n_low, round.n_high, recv_high, min_record, unpack_ghost,
              "halo");
 }
 

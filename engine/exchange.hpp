@@ -10,6 +10,7 @@
 
 #include "engine/decomposition.hpp"
 #include "engine/particle_store.hpp"
+#include "engine/scratch_block.hpp"
 
 namespace grainflow {
 
@@ -51,7 +52,10 @@ class Exchange {
   /// particles (the springs they own; wall springs stay with the owner). Remembers the lists
   /// for update_ghosts. Needs no ghosts beforehand; throws std::logic_error if a box is
   /// narrower than cutoff_m (forwarding would miss particles two boxes away). Collective.
-  void build_ghosts(ParticleStore& p, const Decomposition& d, double cutoff_m);
+  /// `idle`: storage the caller lends for the messages' buffers until the build returns (the
+  /// neighbour list's, which holds nothing then); when too small, a block of huge pages.
+  void build_ghosts(ParticleStore& p, const Decomposition& d, double cutoff_m,
+                    std::span<std::byte> idle = {});
 
   /// Refreshes the kGhostUpdate fields (position, velocity, angular velocity) of the ghosts of
   /// the last build from their owners, into the same slots: the same face-by-face rounds,
@@ -90,7 +94,8 @@ class Exchange {
   /// Posts the send and adds it to `tally`.
   void post_send(std::span<const std::byte> buf, int target, int tag, MessageTally& tally);
   void wait_all();
-  void build_round(ParticleStore& p, FaceRound& round, const Box& box, double cutoff_m);
+  void build_round(ParticleStore& p, FaceRound& round, const Box& box, double cutoff_m,
+                   ScratchBlock& buffers);
   void post_update_round(const ParticleStore& p, const FaceRound& round);
   void describe_ghost_slots(ParticleStore& p);
   void free_rounds();
@@ -106,11 +111,12 @@ class Exchange {
   std::vector<std::size_t> send_offset_, recv_offset_, cursor_;
   std::vector<std::byte> send_, recv_;
 
-  // Ghosts: the rounds of the last build, and one face pair's buffers.
+  // Ghosts: the rounds of the last build, and the updates' send buffers (the build's are in a
+  // ScratchBlock; the updates receive into the ghost slots).
   std::vector<FaceRound> rounds_;
   const void* ghost_arrays_at_build_ = nullptr;  // p.x.data(): the slots' types point into it
   bool update_in_flight_ = false;
-  std::vector<std::byte> send_low_, send_high_, recv_low_, recv_high_;
+  std::vector<std::byte> send_low_, send_high_;
 };
 
 }  // namespace grainflow

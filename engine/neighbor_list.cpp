@@ -401,6 +401,12 @@ std::span<std::int32_t> NeighborList::scratch_from_pairs(std::size_t n,
   return {ints, n};
 }
 
+std::span<std::byte> NeighborList::idle_storage() {
+  static_assert(std::is_trivially_destructible_v<NeighborPair>);
+  if (built_ || !pairs_.empty()) return {};
+  return {reinterpret_cast<std::byte*>(pairs_.data()), pairs_.capacity() * sizeof(NeighborPair)};
+}
+
 double NeighborList::max_displacement2_m2(const ParticleStore& p) const {
   // A build that failed part way has no positions: as good as moved (the failure stops the run
   // at the next reduction anyway).

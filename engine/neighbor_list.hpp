@@ -70,6 +70,11 @@ class NeighborList {
   /// place, so that the springs are never held twice; the list is empty until the next build.
   void hand_history_back(ParticleStore& p);
 
+  /// The pairs' storage while the list is handed back (from hand_history_back to the next
+  /// build, when it holds no pair and is kept only below a huge page): room another phase of
+  /// the build may use for its transient buffers; empty while the list is built.
+  std::span<std::byte> idle_storage();
+
   /// Largest distance any local has moved since the build, squared, m^2, as measured from
   /// the build positions rounded to single precision (kBuildPositionRounding bounds the error).
   double max_displacement2_m2(const ParticleStore& p) const;

@@ -196,7 +196,7 @@ void Simulation::exchange_for_build(double& comm_s, bool rekey) {
   }
   clock_.stamp(Phase::kResort);
   start = wall_time_s();
-  exchange_.build_ghosts(store_, decomposition_, cell_size_m_);
+  exchange_.build_ghosts(store_, decomposition_, cell_size_m_, list_.idle_storage());
   comm_s += wall_time_s() - start;
   clock_.stamp(Phase::kGhostBuild);
 }

@@ -13,6 +13,7 @@
 #include <cstdio>
 #include <iterator>
 #include <random>
+#include <span>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -412,14 +413,14 @@ void check_ghosts(const Decomposition& d, const ParticleStore& all, const Partic
   }
 }
 
-/// Runs the halo on migrated locals and checks the ghosts and the contact candidates against
-/// brute force over `all`. Collective.
+/// Runs the halo on migrated locals (its buffers in `idle` if they fit) and checks the ghosts
+/// and the contact candidates against brute force over `all`. Collective.
 void halo_and_check(Exchange& ex, const Decomposition& d, const ParticleStore& all,
-                    ParticleStore& s, Checks& checks) {
+                    ParticleStore& s, Checks& checks, std::span<std::byte> idle = {}) {
   const Box& box = d.my_box();
   const std::size_t n_local = s.n_local();
   const std::vector<std::uint64_t> local_ids(s.id.begin(), s.id.begin() + n_local);
-  ex.build_ghosts(s, d, kCutoff);
+  ex.build_ghosts(s, d, kCutoff, idle);
   checks.expect(
       s.n_local() == n_local && std::equal(local_ids.begin(), local_ids.end(), s.id.begin()),
       [] { return std::string("the halo changed the locals"); });
@@ -522,7 +523,12 @@ TEST(Exchange, RepeatedMigrationsThroughPlanesConserveParticles) {
       }
       // A step's traffic: migrate, then ghosts, which are dropped before the next step.
       s = migrate_and_check(ex, d, all, std::move(s), checks);
-      halo_and_check(ex, d, all, s, checks);
+      // The build's buffers: its own block, or in storage lent too small, or large enough.
+      std::vector<std::byte> lent(round % 3 == 0   ? 0
+                                  : round % 3 == 1 ? 64
+                                                   : 1 << 20,
+                                  std::byte{0xab});
+      halo_and_check(ex, d, all, s, checks, lent);
       s.clear_ghosts();
       checks.finish(context("drift", grid, false) + ", round " + std::to_string(round));
     }
