@@ -1,5 +1,6 @@
 #include "engine/exchange.hpp"
 
+#include <algorithm>
 #include <array>
 #include <climits>
 #include <cstring>
@@ -269,9 +270,17 @@ void Exchange::build_ghosts(ParticleStore& p, const Decomposition& d, double cut
     build_round(p, round, d.my_box(), cutoff_m, buffers);
   }
   describe_ghost_slots(p);
-  // The ghosts may be fewer now: the updates' buffers are made anew, to their size.
-  for (std::vector<std::byte>* buffer : {&send_low_, &send_high_})
-    std::vector<std::byte>().swap(*buffer);
+  // The updates' send buffers are kept from build to build: made anew, they would fault in
+  // page by page at each build's first update (a tenth of a 2-rank 20k window's faults). One
+  // far larger than the new ghosts need goes.
+  std::size_t low = 0, high = 0;
+  for (const FaceRound& round : rounds_) {
+    low = std::max(low, round.send_low.size());
+    high = std::max(high, round.send_high.size());
+  }
+  const std::size_t row = fixed_bytes(p, kGhostUpdate);
+  if (send_low_.capacity() > 2 * low * row + 4096) std::vector<std::byte>().swap(send_low_);
+  if (send_high_.capacity() > 2 * high * row + 4096) std::vector<std::byte>().swap(send_high_);
 }
 
 void Exchange::build_round(ParticleStore& p, FaceRound& round, const Box& box, double cutoff_m,
