@@ -96,7 +96,7 @@ void DischargeMonitor::sample(const SimulationView& v) {
   std::array<double, 2> masses{};        // below, all
   std::vector<std::uint64_t> went_down, went_up;
   for (std::size_t i = 0; i < p.n_local(); ++i) {
-    const bool below = p.x[i].z() < orifice_z_m_;
+    const bool below = below_orifice_plane(p.x[i], orifice_z_m_);
     const bool was_below = below_.contains(p.id[i]);
     ++counts[below ? 1 : 0];
     masses[1] += p.mass_kg(i);

@@ -8,6 +8,7 @@
 
 #include "engine/observer.hpp"
 #include "engine/output_file.hpp"
+#include "engine/vec3.hpp"
 
 namespace grainflow {
 
@@ -40,6 +41,12 @@ double equivalent_circle_diameter_m(double side_m);
 double beverloo_square_rate_kg_per_s(double bulk_density_kg_m3, double gravity_m_s2, double side_m,
                                      double particle_diameter_m, double C = kBeverlooC,
                                      double k = kBeverlooK);
+
+/// Whether a particle has passed the orifice plane z = plane_z_m: its centre is below it. The
+/// discharge series and the in-situ summaries count the same particles.
+inline bool below_orifice_plane(const Vec3& x, double plane_z_m) {
+  return x.z() < plane_z_m;
+}
 
 /// One sample of the discharge series (the same on every rank).
 struct DischargeSample {

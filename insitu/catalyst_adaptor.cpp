@@ -24,6 +24,7 @@
 #include <vtkStringArray.h>
 
 #include "engine/communicator.hpp"
+#include "engine/discharge.hpp"
 #include "engine/errors.hpp"
 #include "engine/output_file.hpp"
 #include "insitu/catalyst_channels.hpp"
@@ -114,7 +115,7 @@ void summarise_grains(const SimulationView& v, RankLoad& load) {
     load.grains_hi[k] = -std::numeric_limits<double>::infinity();
   }
   for (std::size_t i = 0; i < p.n_local(); ++i) {
-    if (v.config.discharge && p.x[i].z() < v.config.discharge->plane_z_m)
+    if (v.config.discharge && below_orifice_plane(p.x[i], v.config.discharge->plane_z_m))
       load.mass_below_kg += p.mass_kg(i);
     for (int k = 0; k < 3; ++k) {
       load.grains_lo[k] = std::min(load.grains_lo[k], p.x[i][k]);
