@@ -5,12 +5,11 @@
 
 #include <algorithm>
 #include <cstdint>
-#include <fstream>
 #include <memory>
-#include <string>
 #include <vector>
 
 #include "engine/large_page_allocator.hpp"
+#include "support/huge_pages.hpp"
 
 namespace grainflow {
 namespace {
@@ -56,11 +55,7 @@ TEST(LargePageAllocator, ALargeBlockStartsOnAHugePageAndFaultsInAsHugePages) {
   getrusage(RUSAGE_SELF, &after);
   EXPECT_EQ(p[n - 1], 7u);
   a.deallocate(p, n);
-  std::ifstream thp("/sys/kernel/mm/transparent_hugepage/enabled");
-  std::string modes;
-  std::getline(thp, modes);
-  if (modes.find("[never]") != std::string::npos || modes.empty())
-    GTEST_SKIP() << "transparent huge pages are off here";
+  if (testing::transparent_huge_pages_off()) GTEST_SKIP() << "transparent huge pages are off here";
   EXPECT_LT(after.ru_minflt - before.ru_minflt, 64) << "the block faulted in as 4 kB pages";
 }
 

@@ -5,9 +5,9 @@
 
 #include <algorithm>
 #include <cstdint>
-#include <fstream>
-#include <string>
 #include <vector>
+
+#include "support/huge_pages.hpp"
 
 namespace grainflow {
 namespace {
@@ -61,11 +61,7 @@ TEST(ScratchBlock, ItsOwnBlockFaultsInAsAHugePage) {
   rusage after{};
   getrusage(RUSAGE_SELF, &after);
   EXPECT_EQ(a.front(), std::byte{3});
-  std::ifstream thp("/sys/kernel/mm/transparent_hugepage/enabled");
-  std::string modes;
-  std::getline(thp, modes);
-  if (modes.find("[never]") != std::string::npos || modes.empty())
-    GTEST_SKIP() << "transparent huge pages are off here";
+  if (testing::transparent_huge_pages_off()) GTEST_SKIP() << "transparent huge pages are off here";
   EXPECT_LT(after.ru_minflt - before.ru_minflt, 16) << "the block faulted in as 4 kB pages";
 }
 
