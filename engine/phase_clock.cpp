@@ -1,5 +1,6 @@
 #include "engine/phase_clock.hpp"
 
+#include <algorithm>
 #include <cstdio>
 
 #include "engine/communicator.hpp"
@@ -26,16 +27,32 @@ void PhaseClock::stamp(Phase p) {
   last_s_ = now;
 }
 
-std::array<PhaseSpread, kPhaseCount> phase_spreads(const PhaseClock& clock, MPI_Comm comm) {
-  const std::array<double, kPhaseCount>& mine = clock.seconds();
-  std::array<double, kPhaseCount> lo{}, hi{}, total{};
-  MPI_Allreduce(mine.data(), lo.data(), kPhaseCount, MPI_DOUBLE, MPI_MIN, comm);
-  MPI_Allreduce(mine.data(), hi.data(), kPhaseCount, MPI_DOUBLE, MPI_MAX, comm);
-  MPI_Allreduce(mine.data(), total.data(), kPhaseCount, MPI_DOUBLE, MPI_SUM, comm);
-  const double ranks = size_of(comm);
-  std::array<PhaseSpread, kPhaseCount> spreads;
-  for (std::size_t k = 0; k < kPhaseCount; ++k) spreads[k] = {lo[k], total[k] / ranks, hi[k]};
+std::vector<PhaseSeconds> phase_seconds_by_rank(const PhaseClock& clock, MPI_Comm comm) {
+  std::vector<PhaseSeconds> all(static_cast<std::size_t>(size_of(comm)));
+  MPI_Allgather(clock.seconds().data(), kPhaseCount, MPI_DOUBLE, all.data(), kPhaseCount,
+                MPI_DOUBLE, comm);
+  return all;
+}
+
+std::array<PhaseSpread, kPhaseCount> phase_spreads(const std::vector<PhaseSeconds>& by_rank) {
+  std::array<PhaseSpread, kPhaseCount> spreads{};
+  if (by_rank.empty()) return spreads;
+  for (std::size_t k = 0; k < kPhaseCount; ++k) {
+    PhaseSpread& s = spreads[k];
+    s.min_s = s.max_s = by_rank.front()[k];
+    double total = 0;
+    for (const PhaseSeconds& rank : by_rank) {
+      s.min_s = std::min(s.min_s, rank[k]);
+      s.max_s = std::max(s.max_s, rank[k]);
+      total += rank[k];
+    }
+    s.mean_s = total / static_cast<double>(by_rank.size());
+  }
   return spreads;
+}
+
+std::array<PhaseSpread, kPhaseCount> phase_spreads(const PhaseClock& clock, MPI_Comm comm) {
+  return phase_spreads(phase_seconds_by_rank(clock, comm));
 }
 
 void print_phase_table(const std::array<PhaseSpread, kPhaseCount>& spreads, std::ostream& out) {

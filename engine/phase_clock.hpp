@@ -5,6 +5,7 @@
 #include <cstddef>
 #include <ostream>
 #include <string_view>
+#include <vector>
 
 #include <mpi.h>
 
@@ -55,6 +56,13 @@ struct PhaseSpread {
   double min_s = 0, mean_s = 0, max_s = 0;
 };
 
+/// Wall seconds per phase of every rank, [rank][phase]: which rank waits where, which the
+/// spreads' min and max do not say. Collective; every rank gets the whole table.
+using PhaseSeconds = std::array<double, kPhaseCount>;
+std::vector<PhaseSeconds> phase_seconds_by_rank(const PhaseClock& clock, MPI_Comm comm);
+
+/// Each phase's spread over the ranks of a by-rank table.
+std::array<PhaseSpread, kPhaseCount> phase_spreads(const std::vector<PhaseSeconds>& by_rank);
 /// Collective: each phase's spread over the ranks.
 std::array<PhaseSpread, kPhaseCount> phase_spreads(const PhaseClock& clock, MPI_Comm comm);
 

@@ -270,7 +270,8 @@ void summarise_end(Simulation& sim, const MemoryNow& before, RunSummary& s) {
           : 0;
   s.kinetic_energy_final_j = sim.kinetic_energy_j();
   s.rebalances = sim.rebalances();
-  s.phases = phase_spreads(sim.phase_clock(), comm);
+  s.phases_by_rank = phase_seconds_by_rank(sim.phase_clock(), comm);
+  s.phases = phase_spreads(s.phases_by_rank);
   s.resident_before_particles_bytes = before.resident;
   s.peak_resident_bytes = sum(static_cast<double>(peak_resident_bytes()), comm);
   s.anonymous_before_particles_bytes = before.anonymous;
@@ -349,6 +350,19 @@ std::string phases_json(const std::array<PhaseSpread, kPhaseCount>& phases) {
   out << "}";
   return out.str();
 }
+
+// {"phase": [rank 0's seconds, rank 1's, ...], ...}
+std::string phases_by_rank_json(const std::vector<PhaseSeconds>& by_rank) {
+  std::ostringstream out;
+  out << std::setprecision(6) << "{";
+  for (std::size_t k = 0; k < kPhaseCount; ++k) {
+    out << (k ? ", " : "") << '"' << phase_name(static_cast<Phase>(k)) << "\": [";
+    for (std::size_t r = 0; r < by_rank.size(); ++r) out << (r ? ", " : "") << by_rank[r][k];
+    out << "]";
+  }
+  out << "}";
+  return out.str();
+}
 }  // namespace
 
 void write_summary_json(const RunSummary& s, const std::filesystem::path& file) {
@@ -369,6 +383,7 @@ void write_summary_json(const RunSummary& s, const std::filesystem::path& file) 
       << "  \"rebalances\": " << s.rebalances << ",\n"
       << "  \"neighbour_list_builds\": " << s.list_builds << ",\n"
       << "  \"phase_wall_time_s\": " << phases_json(s.phases) << ",\n"
+      << "  \"phase_wall_time_by_rank_s\": " << phases_by_rank_json(s.phases_by_rank) << ",\n"
       << "  \"peak_resident_bytes\": " << s.peak_resident_bytes << ",\n"
       << "  \"resident_before_particles_bytes\": " << s.resident_before_particles_bytes << ",\n"
       << "  \"peak_anonymous_bytes\": " << s.peak_anonymous_bytes << ",\n"

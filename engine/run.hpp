@@ -31,8 +31,10 @@ struct RunSummary {
   double imbalance_final = 1;  ///< max / mean compute time over ranks, last load window
   std::int64_t rebalances = 0;
   std::int64_t list_builds = 0;  ///< neighbour-list builds in this run
-  /// Wall time of each phase of the time loop over the ranks (engine/phase_clock.hpp).
+  /// Wall time of each phase of the time loop over the ranks (engine/phase_clock.hpp), and
+  /// each rank's.
   std::array<PhaseSpread, kPhaseCount> phases{};
+  std::vector<PhaseSeconds> phases_by_rank;
   // Memory, summed over ranks: the peak resident size, what was resident before the particles
   // were made (libraries, MPI), the same two of the anonymous memory (heap and private
   // mappings, without the shared libraries' pages), and the engine's particle, contact and

@@ -1,14 +1,16 @@
-// The phase clock charges each interval to the phase stamped at its end, and the spreads over
-// ranks are the least, mean and most of the ranks' seconds.
+// The phase clock charges each interval to the phase stamped at its end; the by-rank table holds
+// every rank's seconds, and the spreads over ranks are their least, mean and most.
 #include "engine/phase_clock.hpp"
 
 #include <gtest/gtest.h>
+#include <mpi.h>
 
 #include <chrono>
 #include <set>
 #include <sstream>
 #include <string>
 #include <thread>
+#include <vector>
 
 namespace grainflow {
 namespace {
@@ -56,6 +58,32 @@ TEST(PhaseClock, TheTableGivesEachPhaseAndItsShare) {
     EXPECT_NE(text.find(std::string(phase_name(static_cast<Phase>(k)))), std::string::npos);
   EXPECT_NE(text.find("100.00"), std::string::npos) << "the one phase is all of the loop:\n"
                                                     << text;
+}
+
+// The table has a row per rank, this rank's its own clock's; the spreads come from it.
+TEST(PhaseClock, TheByRankTableHoldsEveryRanksSeconds) {
+  PhaseClock clock;
+  std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  clock.stamp(Phase::kReduce);
+  int rank = 0, ranks = 1;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  MPI_Comm_size(MPI_COMM_WORLD, &ranks);
+  const std::vector<PhaseSeconds> table = phase_seconds_by_rank(clock, MPI_COMM_WORLD);
+  ASSERT_EQ(table.size(), static_cast<std::size_t>(ranks));
+  EXPECT_EQ(table[static_cast<std::size_t>(rank)], clock.seconds());
+  for (const PhaseSeconds& row : table)
+    EXPECT_GE(row[static_cast<std::size_t>(Phase::kReduce)], 0.0049);
+}
+
+TEST(PhaseClock, TheSpreadsOfATableAreItsLeastMeanAndMost) {
+  std::vector<PhaseSeconds> table(3, PhaseSeconds{});
+  const auto k = static_cast<std::size_t>(Phase::kGhostWait);
+  table[0][k] = 2.0, table[1][k] = 6.0, table[2][k] = 1.0;
+  const PhaseSpread s = phase_spreads(table)[k];
+  EXPECT_EQ(s.min_s, 1.0);
+  EXPECT_EQ(s.mean_s, 3.0);
+  EXPECT_EQ(s.max_s, 6.0);
+  EXPECT_EQ(phase_spreads(table)[static_cast<std::size_t>(Phase::kPredict)].max_s, 0.0);
 }
 
 }  // namespace
