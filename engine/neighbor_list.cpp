@@ -391,20 +391,25 @@ std::span<std::int32_t> NeighborList::scratch_from_pairs(std::size_t n,
   static_assert(std::is_trivially_destructible_v<NeighborPair> &&
                 alignof(NeighborPair) >= alignof(std::int32_t));
   if (!pairs_.empty()) throw std::logic_error("NeighborList: scratch from pairs in use");
-  if (pairs_.capacity() * sizeof(NeighborPair) < n * sizeof(std::int32_t)) {
+  const std::span<std::byte> room = unused_pairs_storage();
+  if (room.size() < n * sizeof(std::int32_t)) {
     fallback.resize(n);
     return fallback;
   }
   // The storage holds no pair now: ints may live in it until the next build makes pairs there.
-  auto* ints = reinterpret_cast<std::int32_t*>(static_cast<void*>(pairs_.data()));
+  auto* ints = reinterpret_cast<std::int32_t*>(static_cast<void*>(room.data()));
   std::uninitialized_fill_n(ints, n, 0);
   return {ints, n};
 }
 
-std::span<std::byte> NeighborList::idle_storage() {
+std::span<std::byte> NeighborList::unused_pairs_storage() {
   static_assert(std::is_trivially_destructible_v<NeighborPair>);
-  if (built_ || !pairs_.empty()) return {};
+  if (!pairs_.empty()) return {};
   return {reinterpret_cast<std::byte*>(pairs_.data()), pairs_.capacity() * sizeof(NeighborPair)};
+}
+
+std::span<std::byte> NeighborList::idle_storage() {
+  return built_ ? std::span<std::byte>() : unused_pairs_storage();
 }
 
 double NeighborList::max_displacement2_m2(const ParticleStore& p) const {

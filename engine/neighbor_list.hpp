@@ -131,6 +131,8 @@ class NeighborList {
   /// n ints in the pairs' storage, which is kept between builds but holds no pair between
   /// hand_history_back and build (or in `fallback` when it is too small).
   std::span<std::int32_t> scratch_from_pairs(std::size_t n, std::vector<std::int32_t>& fallback);
+  /// The pairs' storage as bytes while it holds no pair (empty otherwise).
+  std::span<std::byte> unused_pairs_storage();
   void adopt_springs(ContactHistory& h);
   /// Renumbers the slots in the order the force loop meets them; `scratch` is storage to use.
   void order_slots_as_list(std::vector<PartnerKey>& scratch);

@@ -51,10 +51,6 @@ std::array<PhaseSpread, kPhaseCount> phase_spreads(const std::vector<PhaseSecond
   return spreads;
 }
 
-std::array<PhaseSpread, kPhaseCount> phase_spreads(const PhaseClock& clock, MPI_Comm comm) {
-  return phase_spreads(phase_seconds_by_rank(clock, comm));
-}
-
 void print_phase_table(const std::array<PhaseSpread, kPhaseCount>& spreads, std::ostream& out) {
   double loop_s = 0;
   for (const PhaseSpread& s : spreads) loop_s += s.mean_s;

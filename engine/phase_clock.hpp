@@ -63,8 +63,6 @@ std::vector<PhaseSeconds> phase_seconds_by_rank(const PhaseClock& clock, MPI_Com
 
 /// Each phase's spread over the ranks of a by-rank table.
 std::array<PhaseSpread, kPhaseCount> phase_spreads(const std::vector<PhaseSeconds>& by_rank);
-/// Collective: each phase's spread over the ranks.
-std::array<PhaseSpread, kPhaseCount> phase_spreads(const PhaseClock& clock, MPI_Comm comm);
 
 /// The closing table: per phase, least, mean and most wall seconds over ranks and the mean's
 /// share of the loop.

@@ -46,7 +46,7 @@ TEST(PhaseClock, TheTableGivesEachPhaseAndItsShare) {
   PhaseClock clock;
   std::this_thread::sleep_for(std::chrono::milliseconds(10));
   clock.stamp(Phase::kCorrect);
-  const auto spreads = phase_spreads(clock, MPI_COMM_WORLD);
+  const auto spreads = phase_spreads(phase_seconds_by_rank(clock, MPI_COMM_WORLD));
   const PhaseSpread& c = spreads[static_cast<std::size_t>(Phase::kCorrect)];
   EXPECT_LE(c.min_s, c.mean_s);
   EXPECT_LE(c.mean_s, c.max_s);
