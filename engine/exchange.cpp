@@ -8,6 +8,7 @@
 #include <string>
 
 #include "engine/errors.hpp"
+#include "engine/memory_usage.hpp"
 #include "engine/particle_fields.hpp"
 
 namespace grainflow {
@@ -192,8 +193,8 @@ std::int64_t Exchange::migrate(ParticleStore& p, const Decomposition& d) {
   const std::size_t n = p.n_local();
   const auto ranks = static_cast<std::size_t>(size_);
   // Per-particle scratch, not held between builds (5 B a particle).
-  std::vector<std::uint8_t> keep(n);
-  std::vector<int> dest(n);
+  std::vector<std::uint8_t> keep = faulted_in_vector<std::uint8_t>(n);
+  std::vector<int> dest = faulted_in_vector<int>(n);
   send_meta_.assign(2 * ranks, 0);
   recv_meta_.assign(2 * ranks, 0);
   std::int64_t sent = 0;

@@ -1,5 +1,6 @@
 #include "engine/memory_usage.hpp"
 
+#include <sys/mman.h>
 #include <sys/resource.h>
 #if defined(__GLIBC__)
 #include <malloc.h>
@@ -7,6 +8,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cstdint>
 #include <cstdio>
 #include <utility>
 
@@ -46,6 +48,24 @@ void return_large_blocks_when_freed() {
 void release_free_heap_pages() {
 #if defined(__GLIBC__)
   malloc_trim(0);
+#endif
+}
+
+bool fault_in_at_once(void* data, std::size_t bytes) {
+  // Below four pages the call saves less than it costs where the pages are resident already.
+  constexpr std::size_t kFromBytes = 16 * 1024;
+  constexpr std::uintptr_t kPage = 4096;
+  if (bytes < kFromBytes) return false;
+  // Only the pages wholly inside the range: the rest of a page it ends in may be another
+  // block's, or spare rows meant to stay unresident.
+  const auto begin = reinterpret_cast<std::uintptr_t>(data);
+  const std::uintptr_t first = (begin + kPage - 1) & ~(kPage - 1);
+  const std::uintptr_t last = (begin + bytes) & ~(kPage - 1);
+#if defined(MADV_POPULATE_WRITE)
+  return madvise(reinterpret_cast<void*>(first), last - first, MADV_POPULATE_WRITE) == 0;
+#else
+  (void)first, (void)last;
+  return false;
 #endif
 }
 

@@ -1,6 +1,9 @@
 #pragma once
-// Resident memory of this process, for the memory line every run ends with.
+// Resident memory of this process: how blocks come from the system and go back to it, and
+// what the memory line every run ends with measures.
+#include <algorithm>
 #include <cstddef>
+#include <vector>
 
 namespace grainflow {
 
@@ -15,6 +18,27 @@ void return_large_blocks_when_freed();
 /// between a build's long-lived arrays stay resident (about 30 B a particle on the 100k
 /// hopper). Called once a list build, when the build's transient buffers are gone.
 void release_free_heap_pages();
+/// Faults in the whole 4 kB pages of [data, data + bytes) in one call into the kernel
+/// (MADV_POPULATE_WRITE), for a block about to be written through. A fresh page otherwise
+/// costs one fault of its own, about 8 us on a paravirtualised VM against 4 us this way.
+/// Blocks under 16 kB are left alone. Returns whether the kernel faulted the pages in (false
+/// where it lacks the advice, Linux before 5.14: the pages then fault in as they are written).
+bool fault_in_at_once(void* data, std::size_t bytes);
+/// Reserves room for `capacity` elements in v and faults in (fault_in_at_once) the first
+/// `rows`, which are about to be written: the spare stays untouched, and not resident.
+template <class V>
+void reserve_faulted_in(V& v, std::size_t capacity, std::size_t rows) {
+  v.reserve(capacity);
+  fault_in_at_once(v.data(), std::min(rows, v.capacity()) * sizeof(typename V::value_type));
+}
+/// n copies of value in a vector whose storage is faulted in at once (a per-build scratch).
+template <class T>
+std::vector<T> faulted_in_vector(std::size_t n, const T& value = T{}) {
+  std::vector<T> v;
+  reserve_faulted_in(v, n, n);
+  v.assign(n, value);
+  return v;
+}
 /// Resident set size now, bytes (0 where the system does not say).
 std::size_t resident_bytes();
 /// Largest resident set size so far (the high-water mark), bytes.

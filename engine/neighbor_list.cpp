@@ -37,7 +37,7 @@ void clear_with_room(std::vector<T, A>& v, std::size_t n) {
 template <class T, class A>
 void reallocate(std::vector<T, A>& v, std::size_t capacity) {
   std::vector<T, A> moved;
-  moved.reserve(capacity);
+  reserve_faulted_in(moved, capacity, v.size());
   moved.assign(v.begin(), v.end());
   v.swap(moved);
 }
@@ -152,6 +152,7 @@ void NeighborList::build(ParticleStore& p, CellGrid& grid, const WallIndex& wall
   std::vector<PartnerKey> scratch = p.history.take_partner_storage();
   order_slots_as_list(scratch);
   std::vector<PartnerKey>().swap(scratch);
+  reserve_faulted_in(x_at_build_, n_local_, n_local_);
   x_at_build_.resize(n_local_);
   for (std::size_t i = 0; i < n_local_; ++i) x_at_build_[i] = p.x[i].cast<float>();
   slots_at_build_ = springs_.size();
@@ -192,6 +193,7 @@ void NeighborList::build_pairs(const ParticleStore& p, const CellGrid& grid, boo
   // Returns how many pairs did not fit in `room`.
   const auto fill = [&](std::size_t room) {
     clear_with_room(pairs_, room);
+    fault_in_at_once(pairs_.data(), room * sizeof(NeighborPair));
     pairs_.resize(room);
     front = 0, back = room;
     std::size_t missed = 0;
@@ -296,7 +298,7 @@ NeighborList::HistoryLayout NeighborList::history_layout(const ParticleStore& p)
   // Springs grouped by owner (a counting sort), each owner's in increasing key order: the
   // history then does not depend on the order of the list.
   HistoryLayout h;
-  h.counts.assign(p.size(), 0);
+  h.counts = faulted_in_vector<std::uint32_t>(p.size());
   for (const NeighborPair& pair : pairs_)
     if (pair.slot != kNoSpring && pair.i < n_local_) ++h.counts[pair.i];
   for (std::size_t i = 0; i < n_local_; ++i)
@@ -304,14 +306,15 @@ NeighborList::HistoryLayout NeighborList::history_layout(const ParticleStore& p)
       h.counts[i] += wall_candidates_[c].slot != kNoSpring;
   // next[i] starts at owner i's first entry and ends at its last's successor, so that owner
   // i's entries are [next[i] - counts[i], next[i]) once all are put.
-  std::vector<std::uint32_t> next(p.size());
+  std::vector<std::uint32_t> next = faulted_in_vector<std::uint32_t>(p.size());
   std::uint32_t total = 0;
   for (std::size_t i = 0; i < p.size(); ++i) {
     next[i] = total;
     total += h.counts[i];
   }
-  h.partners.reserve(history_room(total));
+  reserve_faulted_in(h.partners, history_room(total), total);
   h.partners.resize(total);
+  reserve_faulted_in(h.slot_of_entry, total, total);
   h.slot_of_entry.resize(total);
   const auto put = [&](std::size_t i, PartnerKey key, std::int32_t slot) {
     const std::uint32_t e = next[i]++;

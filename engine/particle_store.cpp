@@ -8,6 +8,7 @@
 #include <type_traits>
 #include <utility>
 
+#include "engine/memory_usage.hpp"
 #include "engine/particle_fields.hpp"
 #include "engine/vector_growth.hpp"
 
@@ -35,7 +36,7 @@ void compact(std::vector<T>& field, std::size_t first, const Runs& runs) {
 template <class T>
 void permute(std::vector<T>& field, std::span<const std::size_t> order, std::size_t rows) {
   std::vector<T> sorted;
-  sorted.reserve(rows);
+  reserve_faulted_in(sorted, rows, order.size());
   for (std::size_t k = 0; k < order.size(); ++k) sorted.push_back(field[order[k]]);
   field.swap(sorted);
 }

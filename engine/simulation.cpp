@@ -467,14 +467,14 @@ void Simulation::resort() {
   // then y, then x); in reproducible mode the canonical order, in which its pair loop walks
   // the particles (engine/canonical_order).
   const std::size_t n = store_.n_local();
-  std::vector<std::size_t> order(n);
+  std::vector<std::size_t> order = faulted_in_vector<std::size_t>(n);
   std::iota(order.begin(), order.end(), std::size_t{0});
   if (config_.decomposition.reproducible) {
     std::sort(order.begin(), order.end(),
               [&](std::size_t a, std::size_t b) { return canonically_before(store_, a, b); });
   } else {
     if (!grid_) return;
-    std::vector<std::uint32_t> cell(n);
+    std::vector<std::uint32_t> cell = faulted_in_vector<std::uint32_t>(n);
     for (std::size_t i = 0; i < n; ++i)
       cell[i] = static_cast<std::uint32_t>(grid_->cell_index(store_.x[i]));
     // Ties by index: the order of a stable sort, without its buffer of n indices.
