@@ -23,16 +23,6 @@ void trim(std::vector<T, A>& v) {
   if (v.capacity() > v.size() + v.size() / 2 + 64) v.shrink_to_fit();
 }
 
-// Empties v with room for n: the old storage is freed before the new is taken, so that the two
-// are never held at once (reserve alone would copy over, holding both).
-template <class T, class A>
-void clear_with_room(std::vector<T, A>& v, std::size_t n) {
-  v.clear();
-  if (v.capacity() >= n) return;
-  std::vector<T, A>().swap(v);
-  v.reserve(n);
-}
-
 // Moves v's elements into storage with room for exactly `capacity` (at least its size).
 template <class T, class A>
 void reallocate(std::vector<T, A>& v, std::size_t capacity) {
@@ -53,6 +43,18 @@ std::int32_t slot_of(const ContactHistory& h, std::size_t owner, PartnerKey part
 // as a few huge pages (LargePageAllocator), so it is freed rather than held beside the rest.
 bool kept_between_builds(std::size_t n_pairs) {
   return n_pairs * sizeof(NeighborPair) < LargePageAllocator<NeighborPair>::kHugePageBytes;
+}
+
+// Empties the pairs with room for n: the old storage is freed before the new is taken, so that
+// the two are never held at once (reserve alone would copy over, holding both). Storage kept
+// between builds is made with a sixteenth to spare: a list that grows a little at every build
+// (a slab filling as the hopper discharges into it) would otherwise be made anew, and fault in
+// afresh, at each. The spare is not written, so it is not resident.
+void clear_with_room(PairVector& pairs, std::size_t n) {
+  pairs.clear();
+  if (pairs.capacity() >= n) return;
+  PairVector().swap(pairs);
+  pairs.reserve(kept_between_builds(n) ? n + n / 16 : n);
 }
 
 // Moves each live slot s to slot dest[s] (an injection of the live slots; -1: not live), in

@@ -155,6 +155,27 @@ TEST(NeighborList, ABuildWithFarMorePairsThanTheLastListsThemAll) {
     EXPECT_FALSE(p.i < n_local && p.j < n_local);
 }
 
+// A slab the hopper discharges into lists a few more pairs at every build: its pairs' storage,
+// kept between builds below a huge page, must not be made anew (and fault in afresh) at each.
+TEST(NeighborList, AListGrowingALittleAtEveryBuildKeepsItsStorage) {
+  Fixture f;
+  const Vec3 centre = 0.5 * (kLo + kHi);
+  std::vector<std::size_t> pairs, storage_bytes;
+  for (int build = 0; build < 6; ++build) {
+    f.list.build(f.s, f.grid, f.index, f.walls, 0.0, false);
+    pairs.push_back(f.list.pairs().size());
+    f.list.hand_history_back(f.s);
+    storage_bytes.push_back(f.list.idle_storage().size());
+    for (std::size_t i = 0; i < f.s.size(); ++i) f.s.x[i] = centre + 0.995 * (f.s.x[i] - centre);
+  }
+  for (int build = 1; build < 6; ++build) EXPECT_GT(pairs[build], pairs[build - 1]);
+  EXPECT_GT(pairs[5], pairs[2] + pairs[2] / 50) << "grew too little to prove anything";
+  ASSERT_GT(storage_bytes[2], 0u) << "the pairs' storage was not kept";
+  // The second build may still grow it (the first is made to the exact count).
+  for (int build = 3; build < 6; ++build)
+    EXPECT_EQ(storage_bytes[build], storage_bytes[2]) << "made anew at build " << build;
+}
+
 // The pairs of two locals come first, so that they can be evaluated while the ghosts are in
 // flight; in canonical order there is one part only.
 TEST(NeighborList, PutsThePairsOfTwoLocalsFirst) {
