@@ -52,7 +52,7 @@ void release_free_heap_pages() {
 }
 
 bool fault_in_at_once(void* data, std::size_t bytes) {
-  // Below four pages the call saves less than it costs where the pages are resident already.
+  // A block of a few pages, often resident already, is not worth a call into the kernel.
   constexpr std::size_t kFromBytes = 16 * 1024;
   constexpr std::uintptr_t kPage = 4096;
   if (bytes < kFromBytes) return false;
