@@ -316,8 +316,7 @@ NeighborList::HistoryLayout NeighborList::history_layout(const ParticleStore& p)
   }
   reserve_faulted_in(h.partners, history_room(total), total);
   h.partners.resize(total);
-  reserve_faulted_in(h.slot_of_entry, total, total);
-  h.slot_of_entry.resize(total);
+  h.slot_of_entry = faulted_in_vector<std::int32_t>(total);
   const auto put = [&](std::size_t i, PartnerKey key, std::int32_t slot) {
     const std::uint32_t e = next[i]++;
     h.partners[e] = key;
