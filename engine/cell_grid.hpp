@@ -1,11 +1,14 @@
 #pragma once
 // Uniform grid of cubic cells over a fixed box, filled at each list build by a counting sort.
+#include <algorithm>
 #include <array>
 #include <cstddef>
 #include <cstdint>
 #include <span>
+#include <stdexcept>
 #include <vector>
 
+#include "engine/reach_filter.hpp"
 #include "engine/vec3.hpp"
 
 namespace grainflow {
@@ -34,6 +37,13 @@ class CellGrid {
   /// Calls f(a, b) once for every pair of points in the same or adjacent cells.
   template <class F>
   void for_each_candidate_pair(F&& f) const;
+  /// Calls f(a, b) for the candidate pairs, in the same order, whose centres are closer than
+  /// radius[a] + radius[b] + filter.extra_m() (in double precision; x and radius are the binned
+  /// points'). The filter, made for this grid's origin, rejects most candidates first in single
+  /// precision; it holds the points of two layers of cells at a time.
+  template <class F>
+  void for_each_pair_in_reach(std::span<const Vec3> x, std::span<const double> radius,
+                              ReachFilter& filter, F&& f) const;
 
   std::size_t cell_index(const Vec3& p) const;
   std::array<int, 3> cell_coords(const Vec3& p) const;
@@ -104,6 +114,59 @@ void CellGrid::for_each_candidate_pair(F&& f) const {
             for (std::uint32_t t = row[2 * r]; t < row[2 * r + 1]; ++t) f(a, point[t]);
         }
       }
+}
+
+template <class F>
+void CellGrid::for_each_pair_in_reach(std::span<const Vec3> x, std::span<const double> radius,
+                                      ReachFilter& filter, F&& f) const {
+  // The candidate loop's rows, with each point's candidates tested eight at a time in a copy of
+  // the two layers of cells (z) its rows lie in: a few percent of the points at once.
+  const int nx = dims_[0], ny = dims_[1], nz = dims_[2];
+  const std::uint32_t* const start = cell_start_.data();
+  const std::uint32_t* const point = sorted_.data();
+  if (filter.origin() != lo_) throw std::logic_error("ReachFilter: made for another grid");
+  const double extra_m = filter.extra_m();
+  const auto layers_end = [&](int iz) {
+    return iz + 2 < nz ? start[linear(0, 0, iz + 2)] : start[cell_count()];
+  };
+  std::uint32_t most = 0;
+  for (int iz = 0; iz < nz; ++iz) most = std::max(most, layers_end(iz) - start[linear(0, 0, iz)]);
+  filter.reserve(most);
+  for (int iz = 0; iz < nz; ++iz) {
+    filter.load(x, radius, point, start[linear(0, 0, iz)], layers_end(iz));
+    for (int iy = 0; iy < ny; ++iy)
+      for (int ix = 0; ix < nx; ++ix) {
+        const std::size_t c = linear(ix, iy, iz);
+        const std::uint32_t first = start[c], last = start[c + 1];
+        if (first == last) continue;
+        const int x0 = ix > 0 ? ix - 1 : 0, x1 = ix + 1 < nx ? ix + 1 : ix;
+        std::array<std::uint32_t, 8> row{};  // [begin, end) of up to four rows
+        int rows = 0;
+        const auto add_row = [&](int jy, int jz) {
+          if (jy < 0 || jy >= ny || jz >= nz) return;
+          const std::uint32_t b = start[linear(x0, jy, jz)], e = start[linear(x1, jy, jz) + 1];
+          if (b == e) return;
+          row[2 * rows] = b, row[2 * rows + 1] = e;
+          ++rows;
+        };
+        add_row(iy + 1, iz);
+        add_row(iy - 1, iz + 1);
+        add_row(iy, iz + 1);
+        add_row(iy + 1, iz + 1);
+        const std::uint32_t own_row_end = start[linear(x1, iy, iz) + 1];
+        for (std::uint32_t s = first; s < last; ++s) {
+          const std::uint32_t a = point[s];
+          const auto in_reach = [&](std::uint32_t t) {
+            const std::uint32_t b = point[t];
+            const double reach = radius[a] + radius[b] + extra_m;
+            if ((x[a] - x[b]).squaredNorm() < reach * reach) f(a, b);
+          };
+          filter.for_each_candidate(s, s + 1, own_row_end, in_reach);
+          for (int r = 0; r < rows; ++r)
+            filter.for_each_candidate(s, row[2 * r], row[2 * r + 1], in_reach);
+        }
+      }
+  }
 }
 
 }  // namespace grainflow

@@ -164,23 +164,22 @@ void NeighborList::build(ParticleStore& p, CellGrid& grid, const WallIndex& wall
 
 template <class F>
 void NeighborList::for_each_pair_in_reach(const ParticleStore& p, const CellGrid& grid,
-                                          F&& f) const {
+                                          ReachFilter& filter, F&& f) const {
   const auto n_local = static_cast<std::uint32_t>(n_local_);
-  grid.for_each_candidate_pair([&](std::uint32_t a, std::uint32_t b) {
+  grid.for_each_pair_in_reach(p.x, p.radius, filter, [&](std::uint32_t a, std::uint32_t b) {
     if (a >= n_local && b >= n_local) return;  // two ghosts: their owners see the pair
-    const double reach = p.radius[a] + p.radius[b] + skin_m_;
-    if ((p.x[a] - p.x[b]).squaredNorm() >= reach * reach) return;
     f(a, b, a < n_local && b < n_local);
   });
 }
 
 void NeighborList::build_pairs(const ParticleStore& p, const CellGrid& grid, bool canonical) {
+  ReachFilter filter(grid.origin(), skin_m_);
   auto [local_only, with_ghosts] = pairs_at_last_build_;
   if (local_only + with_ghosts == 0) {
     // The first build counts first: growing by doubling would hold up to three times the
     // list at once, the peak of a run's memory.
     local_only = with_ghosts = 0;
-    for_each_pair_in_reach(p, grid, [&](std::uint32_t, std::uint32_t, bool locals) {
+    for_each_pair_in_reach(p, grid, filter, [&](std::uint32_t, std::uint32_t, bool locals) {
       ++(locals ? local_only : with_ghosts);
     });
   } else {
@@ -199,7 +198,7 @@ void NeighborList::build_pairs(const ParticleStore& p, const CellGrid& grid, boo
     pairs_.resize(room);
     front = 0, back = room;
     std::size_t missed = 0;
-    for_each_pair_in_reach(p, grid, [&](std::uint32_t a, std::uint32_t b, bool locals) {
+    for_each_pair_in_reach(p, grid, filter, [&](std::uint32_t a, std::uint32_t b, bool locals) {
       if (front == back) {
         ++missed;
         return;
@@ -212,6 +211,8 @@ void NeighborList::build_pairs(const ParticleStore& p, const CellGrid& grid, boo
   std::size_t room = local_only + with_ghosts;
   for (std::size_t missed = fill(room); missed > 0; missed = fill(room))
     room += missed + missed / 16 + 64;
+  sample_memory_peak();  // the pairs made, the filter's points still held
+  filter = ReachFilter(grid.origin(), skin_m_);
   // The pairs with a ghost, in the order they were found, right after the pairs of two locals.
   std::reverse(pairs_.begin() + static_cast<std::ptrdiff_t>(back), pairs_.end());
   std::copy(pairs_.begin() + static_cast<std::ptrdiff_t>(back), pairs_.end(),

@@ -107,7 +107,8 @@ class NeighborList {
  private:
   /// Calls f(a, b, both_local) for every pair closer than r_a + r_b + skin, not both ghosts.
   template <class F>
-  void for_each_pair_in_reach(const ParticleStore& p, const CellGrid& grid, F&& f) const;
+  void for_each_pair_in_reach(const ParticleStore& p, const CellGrid& grid, ReachFilter& filter,
+                              F&& f) const;
   std::size_t first_of(std::int32_t slot) const {
     return static_cast<std::size_t>(slot) * static_cast<std::size_t>(width_);
   }

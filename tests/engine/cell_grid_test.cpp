@@ -92,6 +92,29 @@ std::string describe(std::uint64_t k, const Packing& p) {
   return buf;
 }
 
+// The pairs for_each_pair_in_reach gives (extra reach extra_m) are the candidate pairs the exact
+// test in double precision keeps, in the candidate loop's order: its single-precision filter
+// rejects none of them.
+void expect_pairs_in_reach_are_the_exact_ones(const CellGrid& grid, const Packing& p,
+                                              double extra_m) {
+  SCOPED_TRACE("extra reach " + std::to_string(extra_m) + " m");
+  std::vector<std::uint64_t> exact, filtered;  // (a, b) in the order met
+  const auto ordered = [](std::uint32_t a, std::uint32_t b) {
+    return (static_cast<std::uint64_t>(a) << 32) | b;
+  };
+  grid.for_each_candidate_pair([&](std::uint32_t a, std::uint32_t b) {
+    const double reach = p.r[a] + p.r[b] + extra_m;
+    if ((p.x[a] - p.x[b]).squaredNorm() < reach * reach) exact.push_back(ordered(a, b));
+  });
+  ReachFilter filter(grid.origin(), extra_m);
+  grid.for_each_pair_in_reach(p.x, p.r, filter, [&](std::uint32_t a, std::uint32_t b) {
+    filtered.push_back(ordered(a, b));
+  });
+  EXPECT_EQ(filtered.size(), exact.size());
+  EXPECT_TRUE(filtered == exact)
+      << "the pairs in reach differ from the exact test's, or their order";
+}
+
 // Bins the packing and checks the grid against brute force. Returns the number of candidate
 // pairs, so that callers can check the grid actually prunes.
 std::size_t expect_grid_matches_brute_force(CellGrid& grid, const Packing& p,
@@ -128,6 +151,8 @@ std::size_t expect_grid_matches_brute_force(CellGrid& grid, const Packing& p,
                                << (missing.empty() ? "" : describe(missing[0], p));
   EXPECT_TRUE(extra.empty()) << extra.size() << " pairs reported that brute force does not have";
   EXPECT_EQ(g.touching.size(), expected.size());
+  for (const double extra_m : {0.0, 1.06e-3})
+    expect_pairs_in_reach_are_the_exact_ones(grid, p, extra_m);
   std::printf("%-45s %6zu points %7zu candidates %6zu touching\n", what.c_str(), p.x.size(),
               g.candidates, expected.size());
   return g.candidates;
@@ -281,6 +306,35 @@ TEST(LinkedCellsVsBruteForce, ThinGridsAndRebinning) {
           grid, p, "box " + std::to_string(b) + ", " + std::to_string(n) + " points");
     }
   }
+}
+
+// Twenty metres from the grid's origin a float's step is 2 um: pairs 1e-9 of their reach inside
+// and outside it, in every direction, are still told apart exactly (the filter's slack grows
+// with the coordinates; the exact test decides).
+TEST(PairsInReach, FarFromTheGridsOriginWhereFloatsAreCoarse) {
+  const Vec3 lo(0, 0, 0), hi(20.0, 0.012, 0.012);
+  const double skin_m = 1.06e-3;
+  CellGrid grid(lo, hi, kDiameterMax + skin_m);
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  Packing p;
+  for (int n = 0; n < 300; ++n) {
+    const Vec3 base(19.9 + 0.09 * unit(rng), 0.004 + 0.004 * unit(rng), 0.004 + 0.004 * unit(rng));
+    const double ra = random_radius(rng), rb = random_radius(rng);
+    Vec3 dir(unit(rng) - 0.5, unit(rng) - 0.5, unit(rng) - 0.5);
+    dir.normalize();
+    const double factor = n % 2 == 0 ? 1 - 1e-9 : 1 + 1e-9;
+    p.x.push_back(base);
+    p.r.push_back(ra);
+    p.x.push_back(base + factor * (ra + rb + skin_m) * dir);
+    p.r.push_back(rb);
+  }
+  grid.bin(p.x);
+  expect_pairs_in_reach_are_the_exact_ones(grid, p, skin_m);
+  std::size_t in_reach = 0;
+  ReachFilter filter(grid.origin(), skin_m);
+  grid.for_each_pair_in_reach(p.x, p.r, filter, [&](std::uint32_t, std::uint32_t) { ++in_reach; });
+  EXPECT_GE(in_reach, 150u) << "the pairs placed just inside their reach";
 }
 
 // The grid covers the particles and a margin within the domain, not the whole box, and is kept

@@ -1,0 +1,132 @@
+#pragma once
+// Single-precision prefilter of the pair search: a pack of candidates at once tested against a
+// point, in a copy of a few layers of cells laid out as plain arrays.
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
+#include <span>
+#include <stdexcept>
+#include <vector>
+
+#include "engine/vec3.hpp"
+
+namespace grainflow {
+
+/// The binned points of a run of sorted positions in single precision, relative to an origin,
+/// each radius widened by half the extra reach and by a slack that covers the rounding: a
+/// candidate that the exact test in double precision keeps is never rejected, and most of the
+/// others are, several at a time, with no indirection through the sort.
+class ReachFilter {
+ public:
+  /// Candidates tested at once: one AVX register of floats (an SSE one without AVX).
+#if defined(__AVX__)
+  static constexpr int kWidth = 8;
+#else
+  static constexpr int kWidth = 4;
+#endif
+
+  /// For points relative to `origin` (a grid's) and pairs in reach at r_a + r_b + extra_m.
+  ReachFilter(const Vec3& origin, double extra_m) : origin_(origin), extra_m_(extra_m) {}
+  const Vec3& origin() const {
+    return origin_;
+  }
+  double extra_m() const {
+    return extra_m_;
+  }
+
+  /// Makes room for `points` points at once, in one block (loads then never reallocate).
+  void reserve(std::size_t points);
+  /// Copies the sorted positions [first, last) (at most the reserved points); point[s] is the
+  /// index of sorted position s in x and radius.
+  void load(std::span<const Vec3> x, std::span<const double> radius, const std::uint32_t* point,
+            std::uint32_t first, std::uint32_t last);
+
+  /// Calls f(t) for each sorted position t in [begin, end) that may be within reach of sorted
+  /// position s (both loaded), in increasing order.
+  template <class F>
+  void for_each_candidate(std::uint32_t s, std::uint32_t begin, std::uint32_t end, F&& f) const;
+
+ private:
+  using Floats = float __attribute__((vector_size(kWidth * sizeof(float))));
+  using FloatMask = std::int32_t __attribute__((vector_size(kWidth * sizeof(float))));
+
+  enum Array { kX, kY, kZ, kReach };
+  float* array(Array which) {
+    return storage_.data() + which * stride_;
+  }
+  Floats at(Array which, std::size_t k) const {
+    Floats f;
+    std::memcpy(&f, storage_.data() + which * stride_ + k, sizeof f);  // unaligned: a row
+    return f;                                                          // starts anywhere
+  }
+  /// Bit l set where lane l of m holds.
+  static std::uint32_t bits(FloatMask m) {
+#if defined(__AVX__)
+    return static_cast<std::uint32_t>(__builtin_ia32_movmskps256(std::bit_cast<Floats>(m)));
+#else
+    std::uint32_t b = 0;
+    for (int l = 0; l < kWidth; ++l) b |= static_cast<std::uint32_t>(m[l] != 0) << l;
+    return b;
+#endif
+  }
+
+  Vec3 origin_;
+  double extra_m_;
+  std::uint32_t first_ = 0;
+  // Four arrays of stride_ floats (x, y, z, widened radius), each the sorted positions
+  // [first_, last) and kWidth - 1 of padding, so that a pack starting at any loaded position
+  // stays inside.
+  std::size_t stride_ = 0;
+  std::vector<float> storage_;
+};
+
+inline void ReachFilter::reserve(std::size_t points) {
+  stride_ = points + kWidth - 1;
+  storage_.assign(4 * stride_, 0.0f);
+}
+
+inline void ReachFilter::load(std::span<const Vec3> x, std::span<const double> radius,
+                              const std::uint32_t* point, std::uint32_t first, std::uint32_t last) {
+  first_ = first;
+  const std::size_t n = last - first;
+  if (n + kWidth - 1 > stride_) throw std::logic_error("ReachFilter: more points than reserved");
+  float *const xs = array(kX), *const ys = array(kY), *const zs = array(kZ);
+  float* const reach = array(kReach);
+  double bound_m = 0;  // the largest coordinate, relative to the origin
+  for (std::size_t k = 0; k < n; ++k) {
+    const Vec3 d = x[point[first + k]] - origin_;
+    bound_m = std::max(bound_m, d.cwiseAbs().maxCoeff());
+    xs[k] = static_cast<float>(d.x());
+    ys[k] = static_cast<float>(d.y());
+    zs[k] = static_cast<float>(d.z());
+  }
+  // Rounding to float errs by at most 2^-24 of a coordinate and of a radius, and the test's few
+  // float operations (differences, squares, sums) by a few 2^-24 of the distance: each widened
+  // radius carries 16 times that of the largest coordinate and 64 times that of itself.
+  const double slack_m = std::ldexp(bound_m, -20);
+  for (std::size_t k = 0; k < n; ++k)
+    reach[k] = static_cast<float>(
+        (radius[point[first + k]] + 0.5 * extra_m_) * (1 + std::ldexp(1.0, -18)) + slack_m);
+}
+
+template <class F>
+void ReachFilter::for_each_candidate(std::uint32_t s, std::uint32_t begin, std::uint32_t end,
+                                     F&& f) const {
+  const std::size_t a = s - first_;
+  const float* const v = storage_.data();
+  const Floats xa = Floats{} + v[a], ya = Floats{} + v[stride_ + a],
+               za = Floats{} + v[2 * stride_ + a], ra = Floats{} + v[3 * stride_ + a];
+  for (std::uint32_t t = begin; t < end; t += kWidth) {
+    const std::size_t k = t - first_;
+    const Floats dx = at(kX, k) - xa, dy = at(kY, k) - ya, dz = at(kZ, k) - za;
+    const Floats reach = at(kReach, k) + ra;
+    std::uint32_t hits = bits(dx * dx + dy * dy + dz * dz < reach * reach);
+    if (end - t < static_cast<std::uint32_t>(kWidth)) hits &= (1u << (end - t)) - 1;
+    for (; hits != 0; hits &= hits - 1) f(t + static_cast<std::uint32_t>(std::countr_zero(hits)));
+  }
+}
+
+}  // namespace grainflow
