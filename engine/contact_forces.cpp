@@ -154,7 +154,6 @@ namespace {
 // when the law reads it.
 constexpr std::size_t kChunkPairs = 512;
 static_assert(kChunkPairs <= 1 << 16, "touching positions are 16-bit");
-static_assert(kNoSpring == -1, "find_touching sets kNoSpring by or-ing all bits");
 
 // The pairs of one chunk that touch, and the slots of the contacts that ended there.
 struct ChunkContacts {
@@ -167,7 +166,8 @@ struct ChunkContacts {
 // forgotten (a contact that ended) is noted for the list to reuse. Whether a pair touches is
 // branch-free: about a third of the list touches, in no pattern a branch predictor could learn.
 // That a contact ends is a branch: it happens once in a contact's life, so it is almost never
-// taken, and costs less than a store and an add on every pair.
+// taken, and costs less than a store and an add on every pair; its spring is forgotten there
+// too, not by a store on every pair.
 void find_touching(const Vec3* x, const double* radius, std::span<NeighborPair> pairs,
                    ChunkContacts& out) {
   std::size_t n = 0, n_ended = 0;
@@ -177,10 +177,10 @@ void find_touching(const Vec3* x, const double* radius, std::span<NeighborPair> 
     const bool touches = (x[pair.i] - x[pair.j]).squaredNorm() < r_sum * r_sum;
     out.touching[n] = static_cast<std::uint16_t>(k);
     n += touches ? 1 : 0;
-    if (!touches & (pair.slot != kNoSpring)) [[unlikely]]
+    if (!touches & (pair.slot != kNoSpring)) [[unlikely]] {
       out.ended[n_ended++] = pair.slot;
-    // slot | -1 is kNoSpring: a store on every pair, not a branch (as GCC makes of ?:).
-    pair.slot |= static_cast<std::int32_t>(touches) - 1;
+      pair.slot = kNoSpring;
+    }
   }
   out.n_touching = n;
   out.n_ended = n_ended;
