@@ -219,20 +219,46 @@ struct PackInput {
   Lanes3 spring;  // zero for a contact that begins now
 };
 
+// The pack whose lane l is value(l), made in registers: lanes stored one by one and read back
+// as a pack would stall the read until the stores retire (no store forwarding).
+template <class F, std::size_t... L>
+Lanes lanes_of(F&& value, std::index_sequence<L...>) {
+  return Lanes{value(L)...};
+}
+template <class F>
+Lanes lanes_of(F&& value) {
+  return lanes_of(value, std::make_index_sequence<kLanes>{});
+}
+// The same for a 3-vector: lane l is vector(l).
+template <class F>
+Lanes3 lanes3_of(F&& vector) {
+  return {lanes_of([&](std::size_t l) { return vector(l).x(); }),
+          lanes_of([&](std::size_t l) { return vector(l).y(); }),
+          lanes_of([&](std::size_t l) { return vector(l).z(); })};
+}
+
 PackInput gather(const PairArrays& a, NeighborList& list,
                  const std::array<NeighborPair*, kLanes>& pack) {
-  PackInput in;
-  const Vec3 zero = Vec3::Zero();
-  for (int l = 0; l < kLanes; ++l) {
-    const std::size_t i = pack[l]->i, j = pack[l]->j;
-    in.d.set_lane(l, a.x[i] - a.x[j]);
-    in.v_i.set_lane(l, a.v[i]), in.v_j.set_lane(l, a.v[j]);
-    in.w_i.set_lane(l, a.w[i]), in.w_j.set_lane(l, a.w[j]);
-    in.r_i[l] = a.radius[i], in.r_j[l] = a.radius[j];
-    in.m_i[l] = a.mass_kg(i), in.m_j[l] = a.mass_kg(j);
+  std::array<std::size_t, kLanes> i, j;
+  std::array<const Vec3*, kLanes> spring;
+  static const Vec3 zero = Vec3::Zero();
+  for (std::size_t l = 0; l < i.size(); ++l) {
+    i[l] = pack[l]->i, j[l] = pack[l]->j;
     const std::int32_t slot = pack[l]->slot;
-    in.spring.set_lane(l, slot == kNoSpring ? zero : list.spring(slot));
+    spring[l] = slot == kNoSpring ? &zero : &list.spring(slot);
   }
+  PackInput in;
+  in.d = lanes3_of([&](std::size_t l) { return a.x[i[l]] - a.x[j[l]]; });
+  in.v_i = lanes3_of([&](std::size_t l) -> const Vec3& { return a.v[i[l]]; });
+  in.v_j = lanes3_of([&](std::size_t l) -> const Vec3& { return a.v[j[l]]; });
+  in.w_i = lanes3_of([&](std::size_t l) -> const Vec3& { return a.w[i[l]]; });
+  in.w_j = lanes3_of([&](std::size_t l) -> const Vec3& { return a.w[j[l]]; });
+  in.r_i = lanes_of([&](std::size_t l) { return a.radius[i[l]]; });
+  in.r_j = lanes_of([&](std::size_t l) { return a.radius[j[l]]; });
+  // As sphere_mass_kg, lane by lane: the same products in the same order.
+  in.m_i = a.mass_per_cubed_radius * in.r_i * in.r_i * in.r_i;
+  in.m_j = a.mass_per_cubed_radius * in.r_j * in.r_j * in.r_j;
+  in.spring = lanes3_of([&](std::size_t l) -> const Vec3& { return *spring[l]; });
   return in;
 }
 }  // namespace
