@@ -40,7 +40,7 @@ class CellGrid {
   /// Calls f(a, b) for the candidate pairs, in the same order, whose centres are closer than
   /// radius[a] + radius[b] + filter.extra_m() (in double precision; x and radius are the binned
   /// points'). The filter, made for this grid's origin, rejects most candidates first in single
-  /// precision; it holds the points of two layers of cells at a time.
+  /// precision; it holds the points of a few rows of cells at a time.
   template <class F>
   void for_each_pair_in_reach(std::span<const Vec3> x, std::span<const double> radius,
                               ReachFilter& filter, F&& f) const;
@@ -66,6 +66,25 @@ class CellGrid {
   std::uint32_t cell_of(std::size_t i) const { return cell_of_[i]; }
 
  private:
+  /// Rows of cells for_each_pair_in_reach copies into its filter at once.
+  static constexpr int kRowsPerLoad = 8;
+  /// The sorted positions a group of rows [y0, y0 + kRowsPerLoad) of layer iz and their
+  /// candidates lie in: those rows and the next (own), and the rows y0 - 1 to y0 + kRowsPerLoad
+  /// of layer iz + 1 (above; empty in the top layer).
+  std::array<SortedRange, 2> rows_to_load(int y0, int iz) const {
+    const int ny = dims_[1], nz = dims_[2];
+    const auto rows = [&](int y_first, int y_last, int z) {  // rows [y_first, y_last] of z
+      return SortedRange{cell_start_[linear(0, std::max(y_first, 0), z)],
+                         cell_start_[linear(0, std::min(y_last, ny - 1) + 1, z)]};
+    };
+    return {rows(y0, y0 + kRowsPerLoad, iz),
+            iz + 1 < nz ? rows(y0 - 1, y0 + kRowsPerLoad, iz + 1) : SortedRange{}};
+  }
+  template <class F>
+  void for_each_pair_in_reach_in_row(int iy, int iz, std::span<const Vec3> x,
+                                     std::span<const double> radius, const ReachFilter& filter,
+                                     F& f) const;
+
   Vec3 lo_;
   Vec3 cell_size_;
   Vec3 inv_cell_size_;
@@ -119,53 +138,65 @@ void CellGrid::for_each_candidate_pair(F&& f) const {
 template <class F>
 void CellGrid::for_each_pair_in_reach(std::span<const Vec3> x, std::span<const double> radius,
                                       ReachFilter& filter, F&& f) const {
-  // The candidate loop's rows, with each point's candidates tested eight at a time in a copy of
-  // the two layers of cells (z) its rows lie in: a few percent of the points at once.
+  // The candidate loop, kRowsPerLoad rows of cells (along y) at a time: the points of those
+  // rows, of the row after them and of the rows above (z + 1) are copied into the filter, a
+  // small part of the points at once.
+  if (filter.origin() != lo_) throw std::logic_error("ReachFilter: made for another grid");
+  const int ny = dims_[1], nz = dims_[2];
+  std::uint32_t most = 0;
+  for (int iz = 0; iz < nz; ++iz)
+    for (int y0 = 0; y0 < ny; y0 += kRowsPerLoad) {
+      const auto [own, above] = rows_to_load(y0, iz);
+      most = std::max(most, own.size() + above.size());
+    }
+  filter.reserve(most);
+  for (int iz = 0; iz < nz; ++iz)
+    for (int y0 = 0; y0 < ny; y0 += kRowsPerLoad) {
+      const auto [own, above] = rows_to_load(y0, iz);
+      filter.load(x, radius, sorted_.data(), own, above);
+      for (int iy = y0; iy < std::min(y0 + kRowsPerLoad, ny); ++iy)
+        for_each_pair_in_reach_in_row(iy, iz, x, radius, filter, f);
+    }
+}
+
+template <class F>
+void CellGrid::for_each_pair_in_reach_in_row(int iy, int iz, std::span<const Vec3> x,
+                                             std::span<const double> radius,
+                                             const ReachFilter& filter, F& f) const {
   const int nx = dims_[0], ny = dims_[1], nz = dims_[2];
   const std::uint32_t* const start = cell_start_.data();
   const std::uint32_t* const point = sorted_.data();
-  if (filter.origin() != lo_) throw std::logic_error("ReachFilter: made for another grid");
   const double extra_m = filter.extra_m();
-  const auto layers_end = [&](int iz) {
-    return iz + 2 < nz ? start[linear(0, 0, iz + 2)] : start[cell_count()];
-  };
-  std::uint32_t most = 0;
-  for (int iz = 0; iz < nz; ++iz) most = std::max(most, layers_end(iz) - start[linear(0, 0, iz)]);
-  filter.reserve(most);
-  for (int iz = 0; iz < nz; ++iz) {
-    filter.load(x, radius, point, start[linear(0, 0, iz)], layers_end(iz));
-    for (int iy = 0; iy < ny; ++iy)
-      for (int ix = 0; ix < nx; ++ix) {
-        const std::size_t c = linear(ix, iy, iz);
-        const std::uint32_t first = start[c], last = start[c + 1];
-        if (first == last) continue;
-        const int x0 = ix > 0 ? ix - 1 : 0, x1 = ix + 1 < nx ? ix + 1 : ix;
-        std::array<std::uint32_t, 8> row{};  // [begin, end) of up to four rows
-        int rows = 0;
-        const auto add_row = [&](int jy, int jz) {
-          if (jy < 0 || jy >= ny || jz >= nz) return;
-          const std::uint32_t b = start[linear(x0, jy, jz)], e = start[linear(x1, jy, jz) + 1];
-          if (b == e) return;
-          row[2 * rows] = b, row[2 * rows + 1] = e;
-          ++rows;
-        };
-        add_row(iy + 1, iz);
-        add_row(iy - 1, iz + 1);
-        add_row(iy, iz + 1);
-        add_row(iy + 1, iz + 1);
-        const std::uint32_t own_row_end = start[linear(x1, iy, iz) + 1];
-        for (std::uint32_t s = first; s < last; ++s) {
-          const std::uint32_t a = point[s];
-          const auto in_reach = [&](std::uint32_t t) {
-            const std::uint32_t b = point[t];
-            const double reach = radius[a] + radius[b] + extra_m;
-            if ((x[a] - x[b]).squaredNorm() < reach * reach) f(a, b);
-          };
-          filter.for_each_candidate(s, s + 1, own_row_end, in_reach);
-          for (int r = 0; r < rows; ++r)
-            filter.for_each_candidate(s, row[2 * r], row[2 * r + 1], in_reach);
-        }
-      }
+  for (int ix = 0; ix < nx; ++ix) {
+    const std::size_t c = linear(ix, iy, iz);
+    const std::uint32_t first = start[c], last = start[c + 1];
+    if (first == last) continue;
+    const int x0 = ix > 0 ? ix - 1 : 0, x1 = ix + 1 < nx ? ix + 1 : ix;
+    std::array<std::uint32_t, 8> row{};  // [begin, end) of up to four rows
+    int rows = 0;
+    const auto add_row = [&](int jy, int jz) {
+      if (jy < 0 || jy >= ny || jz >= nz) return;
+      const std::uint32_t b = start[linear(x0, jy, jz)], e = start[linear(x1, jy, jz) + 1];
+      if (b == e) return;
+      row[2 * rows] = b, row[2 * rows + 1] = e;
+      ++rows;
+    };
+    add_row(iy + 1, iz);
+    add_row(iy - 1, iz + 1);
+    add_row(iy, iz + 1);
+    add_row(iy + 1, iz + 1);
+    const std::uint32_t own_row_end = start[linear(x1, iy, iz) + 1];
+    for (std::uint32_t s = first; s < last; ++s) {
+      const std::uint32_t a = point[s];
+      const auto in_reach = [&](std::uint32_t t) {
+        const std::uint32_t b = point[t];
+        const double reach = radius[a] + radius[b] + extra_m;
+        if ((x[a] - x[b]).squaredNorm() < reach * reach) f(a, b);
+      };
+      filter.for_each_candidate(s, s + 1, own_row_end, in_reach);
+      for (int r = 0; r < rows; ++r)
+        filter.for_each_candidate(s, row[2 * r], row[2 * r + 1], in_reach);
+    }
   }
 }
 

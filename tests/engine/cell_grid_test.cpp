@@ -293,10 +293,11 @@ TEST(LinkedCellsVsBruteForce, ThinGridsAndRebinning) {
   // One and two cells across some axes (the stencil's bounds checks), and an axis shorter than
   // one cell (dims 1 with a cell smaller than the minimum: every pair along it is a candidate).
   const std::vector<std::pair<Vec3, Vec3>> boxes = {
-      {Vec3(0, 0, 0), Vec3(0.0049, 0.0031, 0.0200)},    // 2 x 1 x 8 cells
-      {Vec3(0, 0, 0), Vec3(0.0015, 0.0300, 0.0015)},    // 1 x 12 x 1, thinner than a cell
-      {Vec3(-1, -1, -1), Vec3(-0.9975, -0.998, -0.97)}  // far from the origin
-  };
+      {Vec3(0, 0, 0), Vec3(0.0049, 0.0031, 0.0200)},     // 2 x 1 x 8 cells
+      {Vec3(0, 0, 0), Vec3(0.0015, 0.0300, 0.0015)},     // 1 x 12 x 1, thinner than a cell
+      {Vec3(-1, -1, -1), Vec3(-0.9975, -0.998, -0.97)},  // far from the origin
+      // 6 x 31 x 5: the rows along y in four of the pair search's loads (8 rows each)
+      {Vec3(0, 0, 0), Vec3(0.0150, 0.0750, 0.0120)}};
   for (std::size_t b = 0; b < boxes.size(); ++b) {
     CellGrid grid(boxes[b].first, boxes[b].second, kDiameterMax);
     // Rebinning the same grid with a different number of points must not keep stale cells.
