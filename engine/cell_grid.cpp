@@ -4,6 +4,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "engine/memory_usage.hpp"
 #include "engine/vector_growth.hpp"
 
 namespace grainflow {
@@ -35,7 +36,9 @@ std::size_t CellGrid::cell_index(const Vec3& p) const {
 
 void CellGrid::bin(std::span<const Vec3> x) {
   const std::size_t n = x.size();
-  resize_with_spare(cell_of_, n, 0);
+  // Each point's cell is needed twice here and nowhere after: a scratch, not held through the
+  // list build's memory peak (4 B a point).
+  std::vector<std::uint32_t> cell_of = faulted_in_vector<std::uint32_t>(n);
   resize_with_spare(sorted_, n, 0);
   // A counting sort over every cell: the grid covers the particles' bounding box (engine/
   // grid_region), so its cells are a few times the points, and one pass over them buys the
@@ -43,14 +46,14 @@ void CellGrid::bin(std::span<const Vec3> x) {
   std::fill(cell_start_.begin(), cell_start_.end(), 0);
   for (std::size_t i = 0; i < n; ++i) {
     const auto c = static_cast<std::uint32_t>(cell_index(x[i]));
-    cell_of_[i] = c;
+    cell_of[i] = c;
     ++cell_start_[c];
   }
   for (std::size_t c = 1; c < cell_start_.size(); ++c) cell_start_[c] += cell_start_[c - 1];
   // cell_start_[c] is now the end of cell c; filled from the back, each end moves to its start
   // and each cell's points stay in increasing index order.
   for (std::size_t i = n; i-- > 0;)
-    sorted_[--cell_start_[cell_of_[i]]] = static_cast<std::uint32_t>(i);
+    sorted_[--cell_start_[cell_of[i]]] = static_cast<std::uint32_t>(i);
 }
 
 }  // namespace grainflow

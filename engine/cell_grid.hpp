@@ -62,8 +62,6 @@ class CellGrid {
   std::span<const std::uint32_t> in_cell(std::size_t c) const {
     return {sorted_.data() + cell_start_[c], cell_start_[c + 1] - cell_start_[c]};
   }
-  /// Cell of point i of the last bin().
-  std::uint32_t cell_of(std::size_t i) const { return cell_of_[i]; }
 
  private:
   /// Rows of cells for_each_pair_in_reach copies into its filter at once.
@@ -89,9 +87,8 @@ class CellGrid {
   Vec3 cell_size_;
   Vec3 inv_cell_size_;
   std::array<int, 3> dims_{};
-  // One word per cell, the rest per point: a hopper's box has several times more cells than
+  // One word per cell and one per point: a hopper's box has several times more cells than
   // particles, so the per-cell array is most of the grid's memory.
-  std::vector<std::uint32_t> cell_of_;     // per point
   std::vector<std::uint32_t> cell_start_;  // per cell and one more: cell c is [start c, start c+1)
   std::vector<std::uint32_t> sorted_;      // the points in cell order
 };

@@ -286,7 +286,7 @@ void NeighborList::build_walls(const ParticleStore& p, const CellGrid& grid,
   for (std::size_t i = 0; i < n_local_; ++i) {
     wall_begin_[i] = static_cast<std::uint32_t>(wall_candidates_.size());
     const double reach = p.radius[i] + 0.5 * skin_m_;
-    for (const std::uint32_t k : wall_index.near(grid.cell_of(i))) {
+    for (const std::uint32_t k : wall_index.near(grid.cell_index(p.x[i]))) {
       if (!walls[k].present_at(t_s) || walls[k].distance(p.x[i]) >= reach) continue;
       wall_candidates_.push_back({k, slot_of(p.history, i, wall_key(k))});
     }
