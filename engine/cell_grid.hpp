@@ -78,6 +78,14 @@ class CellGrid {
     return {rows(y0, y0 + kRowsPerLoad, iz),
             iz + 1 < nz ? rows(y0 - 1, y0 + kRowsPerLoad, iz + 1) : SortedRange{}};
   }
+  /// A cell's points and the sorted runs its candidates lie in (for_each_candidate_pair).
+  struct CandidateRows {
+    std::uint32_t first, last;          // the cell's points
+    std::uint32_t own_row_end;          // its row's run ends here (dx = 0, +1)
+    std::array<SortedRange, 4> rows{};  // the four other rows' runs, non-empty ones first
+    int count = 0;                      // how many of them
+  };
+  CandidateRows candidate_rows(int ix, int iy, int iz) const;
   template <class F>
   void for_each_pair_in_reach_in_row(int iy, int iz, std::span<const Vec3> x,
                                      std::span<const double> radius, const ReachFilter& filter,
@@ -93,41 +101,43 @@ class CellGrid {
   std::vector<std::uint32_t> sorted_;      // the points in cell order
 };
 
-template <class F>
-void CellGrid::for_each_candidate_pair(F&& f) const {
+inline CellGrid::CandidateRows CellGrid::candidate_rows(int ix, int iy, int iz) const {
   // The 13 forward neighbours of a cell lie in 5 rows along x, and a row's cells are one run of
   // sorted_: the same cell's later points and the next cell's (dy = dz = 0), then the rows
-  // dy = +1 (dz = 0) and dy = -1, 0, +1 (dz = +1), each over dx = -1..+1. Five long loops a
-  // point instead of fourteen short ones, whose exits cost more than their candidate tests.
+  // dy = +1 (dz = 0) and dy = -1, 0, +1 (dz = +1), each over dx = -1..+1.
   const int nx = dims_[0], ny = dims_[1], nz = dims_[2];
   const std::uint32_t* const start = cell_start_.data();
+  const std::size_t cell = linear(ix, iy, iz);
+  const int x0 = ix > 0 ? ix - 1 : 0, x1 = ix + 1 < nx ? ix + 1 : ix;
+  CandidateRows c{start[cell], start[cell + 1], start[linear(x1, iy, iz) + 1]};
+  if (c.first == c.last) return c;
+  const auto add_row = [&](int jy, int jz) {
+    if (jy < 0 || jy >= ny || jz >= nz) return;
+    const SortedRange run{start[linear(x0, jy, jz)], start[linear(x1, jy, jz) + 1]};
+    if (run.size() > 0) c.rows[static_cast<std::size_t>(c.count++)] = run;
+  };
+  add_row(iy + 1, iz);
+  add_row(iy - 1, iz + 1);
+  add_row(iy, iz + 1);
+  add_row(iy + 1, iz + 1);
+  return c;
+}
+
+template <class F>
+void CellGrid::for_each_candidate_pair(F&& f) const {
+  // Five long loops a point (candidate_rows) instead of fourteen short ones, whose exits cost
+  // more than their candidate tests.
+  const int nx = dims_[0], ny = dims_[1], nz = dims_[2];
   const std::uint32_t* const point = sorted_.data();
   for (int iz = 0; iz < nz; ++iz)
     for (int iy = 0; iy < ny; ++iy)
       for (int ix = 0; ix < nx; ++ix) {
-        const std::size_t c = linear(ix, iy, iz);
-        const std::uint32_t first = start[c], last = start[c + 1];
-        if (first == last) continue;
-        const int x0 = ix > 0 ? ix - 1 : 0, x1 = ix + 1 < nx ? ix + 1 : ix;
-        std::array<std::uint32_t, 8> row{};  // [begin, end) of up to four rows
-        int rows = 0;
-        const auto add_row = [&](int jy, int jz) {
-          if (jy < 0 || jy >= ny || jz >= nz) return;
-          const std::uint32_t b = start[linear(x0, jy, jz)], e = start[linear(x1, jy, jz) + 1];
-          if (b == e) return;
-          row[2 * rows] = b, row[2 * rows + 1] = e;
-          ++rows;
-        };
-        add_row(iy + 1, iz);
-        add_row(iy - 1, iz + 1);
-        add_row(iy, iz + 1);
-        add_row(iy + 1, iz + 1);
-        const std::uint32_t own_row_end = start[linear(x1, iy, iz) + 1];
-        for (std::uint32_t s = first; s < last; ++s) {
+        const CandidateRows c = candidate_rows(ix, iy, iz);
+        for (std::uint32_t s = c.first; s < c.last; ++s) {
           const std::uint32_t a = point[s];
-          for (std::uint32_t t = s + 1; t < own_row_end; ++t) f(a, point[t]);
-          for (int r = 0; r < rows; ++r)
-            for (std::uint32_t t = row[2 * r]; t < row[2 * r + 1]; ++t) f(a, point[t]);
+          for (std::uint32_t t = s + 1; t < c.own_row_end; ++t) f(a, point[t]);
+          for (int r = 0; r < c.count; ++r)
+            for (std::uint32_t t = c.rows[r].first; t < c.rows[r].last; ++t) f(a, point[t]);
         }
       }
 }
@@ -160,39 +170,20 @@ template <class F>
 void CellGrid::for_each_pair_in_reach_in_row(int iy, int iz, std::span<const Vec3> x,
                                              std::span<const double> radius,
                                              const ReachFilter& filter, F& f) const {
-  const int nx = dims_[0], ny = dims_[1], nz = dims_[2];
-  const std::uint32_t* const start = cell_start_.data();
   const std::uint32_t* const point = sorted_.data();
   const double extra_m = filter.extra_m();
-  for (int ix = 0; ix < nx; ++ix) {
-    const std::size_t c = linear(ix, iy, iz);
-    const std::uint32_t first = start[c], last = start[c + 1];
-    if (first == last) continue;
-    const int x0 = ix > 0 ? ix - 1 : 0, x1 = ix + 1 < nx ? ix + 1 : ix;
-    std::array<std::uint32_t, 8> row{};  // [begin, end) of up to four rows
-    int rows = 0;
-    const auto add_row = [&](int jy, int jz) {
-      if (jy < 0 || jy >= ny || jz >= nz) return;
-      const std::uint32_t b = start[linear(x0, jy, jz)], e = start[linear(x1, jy, jz) + 1];
-      if (b == e) return;
-      row[2 * rows] = b, row[2 * rows + 1] = e;
-      ++rows;
-    };
-    add_row(iy + 1, iz);
-    add_row(iy - 1, iz + 1);
-    add_row(iy, iz + 1);
-    add_row(iy + 1, iz + 1);
-    const std::uint32_t own_row_end = start[linear(x1, iy, iz) + 1];
-    for (std::uint32_t s = first; s < last; ++s) {
+  for (int ix = 0; ix < dims_[0]; ++ix) {
+    const CandidateRows c = candidate_rows(ix, iy, iz);
+    for (std::uint32_t s = c.first; s < c.last; ++s) {
       const std::uint32_t a = point[s];
       const auto in_reach = [&](std::uint32_t t) {
         const std::uint32_t b = point[t];
         const double reach = radius[a] + radius[b] + extra_m;
         if ((x[a] - x[b]).squaredNorm() < reach * reach) f(a, b);
       };
-      filter.for_each_candidate(s, s + 1, own_row_end, in_reach);
-      for (int r = 0; r < rows; ++r)
-        filter.for_each_candidate(s, row[2 * r], row[2 * r + 1], in_reach);
+      filter.for_each_candidate(s, s + 1, c.own_row_end, in_reach);
+      for (int r = 0; r < c.count; ++r)
+        filter.for_each_candidate(s, c.rows[r].first, c.rows[r].last, in_reach);
     }
   }
 }
