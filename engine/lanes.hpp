@@ -8,8 +8,14 @@
 
 namespace grainflow {
 
-/// Contacts evaluated together: four doubles fill one AVX register (two SSE2 ones without AVX).
+/// Contacts evaluated together: eight doubles fill one AVX-512 register, four an AVX one (two
+/// SSE2 ones without AVX). Eight halve the law's instructions a contact where the core has
+/// AVX-512, even one that splits each into two 256-bit halves (docs/performance.md).
+#if defined(__AVX512F__)
+inline constexpr int kLanes = 8;
+#else
 inline constexpr int kLanes = 4;
+#endif
 
 /// kLanes doubles (GCC/Clang vector extension: arithmetic and comparisons act lane by lane).
 using Lanes = double __attribute__((vector_size(kLanes * sizeof(double))));

@@ -15,21 +15,39 @@
 namespace grainflow {
 namespace {
 
-// Four contacts that take the law's four paths: sticking, sliding, unloading with the dashpot
-// pulling (F_n < 0, no friction), and a spring out of the tangent plane (a rotated frame).
-std::array<ContactKinematics, kLanes> four_contacts(int step) {
+// Contacts that take the law's four paths: sticking, sliding, unloading with the dashpot
+// pulling (F_n < 0, no friction), and a spring out of the tangent plane (a rotated frame); a
+// pack wider than four repeats them with other overlaps and springs.
+std::array<ContactKinematics, kLanes> pack_contacts(int step) {
   const double grow = 1e-7 * step;
+  std::array<ContactKinematics, 4> base;
+  base[0] = {Vec3::UnitZ(), 2e-5 + grow, Vec3(1e-3, 0, -0.01), 5e-4, 2e-5};
+  base[1] = {Vec3(0.6, 0, 0.8), 1e-5 + grow, Vec3(2.0, -1.0, -0.1), 6e-4, 3e-5};
+  base[2] = {Vec3(0, 0.8, 0.6), 1e-6, Vec3(0.3, 0, 0.9), 4e-4, 1e-5};
+  base[3] = {Vec3(1, 1, 1).normalized(), 3e-5 - grow, Vec3(-0.2, 0.1, 0.05), 5.5e-4, 2.5e-5};
   std::array<ContactKinematics, kLanes> c;
-  c[0] = {Vec3::UnitZ(), 2e-5 + grow, Vec3(1e-3, 0, -0.01), 5e-4, 2e-5};
-  c[1] = {Vec3(0.6, 0, 0.8), 1e-5 + grow, Vec3(2.0, -1.0, -0.1), 6e-4, 3e-5};
-  c[2] = {Vec3(0, 0.8, 0.6), 1e-6, Vec3(0.3, 0, 0.9), 4e-4, 1e-5};
-  c[3] = {Vec3(1, 1, 1).normalized(), 3e-5 - grow, Vec3(-0.2, 0.1, 0.05), 5.5e-4, 2.5e-5};
+  for (int s = 0; s < kLanes; ++s) {
+    c[s] = base[s % 4];
+    c[s].overlap_m *= 1 + 0.25 * (s / 4);
+  }
   return c;
 }
 
-std::array<Vec3, kLanes> four_springs() {
-  return {Vec3::Zero(), Vec3(1e-6, 2e-6, 0), Vec3(0, 0, 3e-7), Vec3(2e-6, -1e-6, 5e-7)};
+std::array<Vec3, kLanes> pack_springs() {
+  const std::array<Vec3, 4> base{Vec3::Zero(), Vec3(1e-6, 2e-6, 0), Vec3(0, 0, 3e-7),
+                                 Vec3(2e-6, -1e-6, 5e-7)};
+  std::array<Vec3, kLanes> spring;
+  for (int s = 0; s < kLanes; ++s) spring[s] = base[s % 4] * (1.0 / (1 + s / 4));
+  return spring;
 }
+
+// Contact s in lane (a * s + b) mod kLanes, a odd: every lane once.
+std::array<int, kLanes> lanes(int a, int b) {
+  std::array<int, kLanes> lane_of;
+  for (int s = 0; s < kLanes; ++s) lane_of[s] = ((a * s + b) % kLanes + kLanes) % kLanes;
+  return lane_of;
+}
+const std::array<int, kLanes> kInOrder = lanes(1, 0);
 
 KinematicsOf<Lanes, Lanes3> pack_of(const std::array<ContactKinematics, kLanes>& c,
                                     const std::array<int, kLanes>& lane_of) {
@@ -49,15 +67,15 @@ struct LaneRun {
   std::array<Vec3, kLanes> force, spring;  // per contact (not per lane), after the last step
 };
 
-// 30 steps of the four contacts in a pack, contact s in lane lane_of[s].
+// 30 steps of the contacts in a pack, contact s in lane lane_of[s].
 LaneRun run_pack(const HertzMindlin& law, const std::array<int, kLanes>& lane_of) {
   Lanes3 spring{};
-  const std::array<Vec3, kLanes> start = four_springs();
+  const std::array<Vec3, kLanes> start = pack_springs();
   for (int s = 0; s < kLanes; ++s) spring.set_lane(lane_of[s], start[s]);
   ForceOf<Lanes, Lanes3> f{};
   KinematicsOf<Lanes, Lanes3> k{};
   for (int step = 0; step < 30; ++step) {
-    k = pack_of(four_contacts(step), lane_of);
+    k = pack_of(pack_contacts(step), lane_of);
     f = law.evaluate(k, spring, 1e-5);
   }
   LaneRun out;
@@ -72,9 +90,9 @@ LaneRun run_pack(const HertzMindlin& law, const std::array<int, kLanes>& lane_of
 // The same 30 steps, one contact at a time.
 LaneRun run_one_by_one(const HertzMindlin& law) {
   LaneRun out;
-  out.spring = four_springs();
+  out.spring = pack_springs();
   for (int step = 0; step < 30; ++step) {
-    const std::array<ContactKinematics, kLanes> c = four_contacts(step);
+    const std::array<ContactKinematics, kLanes> c = pack_contacts(step);
     for (int s = 0; s < kLanes; ++s) {
       const ContactForce f = law.evaluate(c[s], out.spring[s], 1e-5);
       out.force[s] = f.total(c[s].normal);
@@ -94,7 +112,7 @@ class LanesPerModel : public ::testing::TestWithParam<TangentialModel> {
 
 TEST_P(LanesPerModel, EachLaneIsWhatOneContactGives) {
   const HertzMindlin hm = law();
-  const LaneRun pack = run_pack(hm, {0, 1, 2, 3});
+  const LaneRun pack = run_pack(hm, kInOrder);
   const LaneRun one = run_one_by_one(hm);
   for (int s = 0; s < kLanes; ++s) {
     // The scalar and the packed code may fuse multiply-adds differently: rounding apart only.
@@ -108,9 +126,9 @@ TEST_P(LanesPerModel, EachLaneIsWhatOneContactGives) {
 
 TEST_P(LanesPerModel, ResultDoesNotDependOnTheLane) {
   const HertzMindlin hm = law();
-  const LaneRun in_order = run_pack(hm, {0, 1, 2, 3});
-  const LaneRun reversed = run_pack(hm, {3, 2, 1, 0});
-  const LaneRun rotated = run_pack(hm, {1, 2, 3, 0});
+  const LaneRun in_order = run_pack(hm, kInOrder);
+  const LaneRun reversed = run_pack(hm, lanes(-1, -1));
+  const LaneRun rotated = run_pack(hm, lanes(1, -1));
   for (int s = 0; s < kLanes; ++s) {
     EXPECT_EQ(in_order.force[s], reversed.force[s]) << "contact " << s;  // bit for bit
     EXPECT_EQ(in_order.force[s], rotated.force[s]) << "contact " << s;
@@ -122,20 +140,21 @@ TEST_P(LanesPerModel, AnInvalidLaneLeavesTheOthersAlone) {
   // The pair kernel's padding and its rare lanes whose distance rounds to no contact compute
   // garbage (a negative overlap: NaN); the other lanes must not see it.
   const HertzMindlin hm = law();
-  std::array<ContactKinematics, kLanes> c = four_contacts(0);
-  const ContactKinematics spare = c[3];
-  c[3].overlap_m = -1e-6;
-  c[3].effective_mass_kg = std::numeric_limits<double>::quiet_NaN();
+  std::array<ContactKinematics, kLanes> c = pack_contacts(0);
+  constexpr int kBad = kLanes - 1;
+  const ContactKinematics spare = c[kBad];
+  c[kBad].overlap_m = -1e-6;
+  c[kBad].effective_mass_kg = std::numeric_limits<double>::quiet_NaN();
   Lanes3 spring{};
-  const std::array<Vec3, kLanes> start = four_springs();
+  const std::array<Vec3, kLanes> start = pack_springs();
   for (int s = 0; s < kLanes; ++s) spring.set_lane(s, start[s]);
-  const ForceOf<Lanes, Lanes3> f = hm.evaluate(pack_of(c, {0, 1, 2, 3}), spring, 1e-5);
-  c[3] = spare;
+  const ForceOf<Lanes, Lanes3> f = hm.evaluate(pack_of(c, kInOrder), spring, 1e-5);
+  c[kBad] = spare;
   Lanes3 clean_spring{};
   for (int s = 0; s < kLanes; ++s) clean_spring.set_lane(s, start[s]);
-  const ForceOf<Lanes, Lanes3> g = hm.evaluate(pack_of(c, {0, 1, 2, 3}), clean_spring, 1e-5);
-  EXPECT_TRUE(std::isnan(f.normal_n[3]));
-  for (int s = 0; s < 3; ++s) {
+  const ForceOf<Lanes, Lanes3> g = hm.evaluate(pack_of(c, kInOrder), clean_spring, 1e-5);
+  EXPECT_TRUE(std::isnan(f.normal_n[kBad]));
+  for (int s = 0; s < kBad; ++s) {
     EXPECT_EQ(f.normal_n[s], g.normal_n[s]) << "lane " << s;
     EXPECT_EQ(f.tangential.lane(s), g.tangential.lane(s)) << "lane " << s;
     EXPECT_EQ(spring.lane(s), clean_spring.lane(s)) << "lane " << s;
