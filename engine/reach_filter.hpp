@@ -12,6 +12,10 @@
 #include <stdexcept>
 #include <vector>
 
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
+
 #include "engine/vec3.hpp"
 
 namespace grainflow {
@@ -28,8 +32,11 @@ struct SortedRange {
 /// others are, several at a time, with no indirection through the sort.
 class ReachFilter {
  public:
-  /// Candidates tested at once: one AVX register of floats (an SSE one without AVX).
-#if defined(__AVX__)
+  /// Candidates tested at once: one AVX-512 register of floats, or an AVX one (an SSE one
+  /// without AVX).
+#if defined(__AVX512F__) && defined(__AVX512DQ__)
+  static constexpr int kWidth = 16;
+#elif defined(__AVX__)
   static constexpr int kWidth = 8;
 #else
   static constexpr int kWidth = 4;
@@ -76,7 +83,9 @@ class ReachFilter {
   }
   /// Bit l set where lane l of m holds.
   static std::uint32_t bits(FloatMask m) {
-#if defined(__AVX__)
+#if defined(__AVX512F__) && defined(__AVX512DQ__)
+    return static_cast<std::uint32_t>(_mm512_movepi32_mask(std::bit_cast<__m512i>(m)));
+#elif defined(__AVX__)
     return static_cast<std::uint32_t>(__builtin_ia32_movmskps256(std::bit_cast<Floats>(m)));
 #else
     std::uint32_t b = 0;
