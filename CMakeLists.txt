@@ -27,8 +27,9 @@ add_compile_options(-Wall -Wextra -Wpedantic)
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   add_compile_options(-fno-math-errno)
 endif()
-# Built without AVX (GRAINFLOW_ARCH=none), GCC notes that the lanes' 32-byte vectors are passed
-# unlike in an AVX build; they are never passed between code built both ways.
+# Built without AVX (GRAINFLOW_ARCH=none) or without AVX-512, GCC notes that the lanes' 32- or
+# 64-byte vectors are passed unlike in a build with them; they are never passed between code
+# built both ways.
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   add_compile_options(-Wno-psabi)
 endif()
