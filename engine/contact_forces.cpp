@@ -332,9 +332,8 @@ std::int64_t ContactForces::add_wall_forces(ParticleStore& p, NeighborList& list
   std::array<WallTouch, kMaxWallTouches> touches;
   std::vector<Vec3>& force = p.force_sums();
   std::vector<Vec3>& torque = p.torque_sums();
-  for (std::size_t i = 0; i < p.n_local(); ++i) {
+  for (const std::uint32_t i : list.near_walls()) {
     const std::span<WallCandidate> candidates = list.walls_of(i);
-    if (candidates.empty()) continue;
     const int n_touch = collect_wall_touches(p, i, candidates, walls_, t_s, touches);
     for (int s = 0; s < n_touch; ++s) {
       const WallTouch& t = touches[s];

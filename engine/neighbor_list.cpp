@@ -283,6 +283,7 @@ void NeighborList::build_walls(const ParticleStore& p, const CellGrid& grid,
   // Walls only ever vanish, so one absent now stays absent until the next build.
   resize_with_spare(wall_begin_, n_local_ + 1, 0);
   wall_candidates_.clear();
+  near_walls_.clear();
   for (std::size_t i = 0; i < n_local_; ++i) {
     wall_begin_[i] = static_cast<std::uint32_t>(wall_candidates_.size());
     const double reach = p.radius[i] + 0.5 * skin_m_;
@@ -290,9 +291,12 @@ void NeighborList::build_walls(const ParticleStore& p, const CellGrid& grid,
       if (!walls[k].present_at(t_s) || walls[k].distance(p.x[i]) >= reach) continue;
       wall_candidates_.push_back({k, slot_of(p.history, i, wall_key(k))});
     }
+    if (wall_candidates_.size() > wall_begin_[i])
+      near_walls_.push_back(static_cast<std::uint32_t>(i));
   }
   wall_begin_[n_local_] = static_cast<std::uint32_t>(wall_candidates_.size());
   trim(wall_candidates_);
+  trim(near_walls_);
 }
 
 NeighborList::HistoryLayout NeighborList::history_layout(const ParticleStore& p) const {
@@ -430,6 +434,7 @@ double NeighborList::max_displacement2_m2(const ParticleStore& p) const {
 std::size_t NeighborList::memory_bytes() const {
   return pairs_.capacity() * sizeof(NeighborPair) + wall_begin_.capacity() * sizeof(std::uint32_t) +
          wall_candidates_.capacity() * sizeof(WallCandidate) + springs_.capacity() * sizeof(Vec3) +
+         near_walls_.capacity() * sizeof(std::uint32_t) +
          x_at_build_.capacity() * sizeof(Eigen::Vector3f) +
          free_slots_.capacity() * sizeof(std::int32_t) +
          sort_scratch_.capacity() * sizeof(NeighborPair);

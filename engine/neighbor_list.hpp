@@ -86,6 +86,8 @@ class NeighborList {
     return part == ListPart::kLocalOnly ? pairs().first(local_only_pairs_)
                                         : pairs().subspan(local_only_pairs_);
   }
+  /// The locals that have a wall candidate, in increasing order.
+  std::span<const std::uint32_t> near_walls() const { return near_walls_; }
   /// Wall candidates of local i.
   std::span<WallCandidate> walls_of(std::size_t i) {
     return {wall_candidates_.data() + wall_begin_[i], wall_begin_[i + 1] - wall_begin_[i]};
@@ -147,8 +149,9 @@ class NeighborList {
   std::size_t local_only_pairs_ = 0;       // pairs_[0, local_only_pairs_) are ListPart::kLocalOnly
   std::vector<std::uint32_t> wall_begin_;  // n_local + 1 offsets into wall_candidates_
   std::vector<WallCandidate> wall_candidates_;
-  std::vector<Vec3> springs_;             // width_ per slot
-  std::vector<std::int32_t> free_slots_;  // slots of contacts that ended since the build
+  std::vector<std::uint32_t> near_walls_;  // the locals with a wall candidate
+  std::vector<Vec3> springs_;              // width_ per slot
+  std::vector<std::int32_t> free_slots_;   // slots of contacts that ended since the build
   PairVector sort_scratch_;  // the canonical sort's, kept below a huge page (reproducible mode)
   std::size_t ghost_entries_ = 0;   // the ghosts' history entries at the last build
   std::size_t slots_at_build_ = 0;  // springs_.size() after the build
