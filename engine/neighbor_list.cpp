@@ -308,7 +308,7 @@ NeighborList::HistoryLayout NeighborList::history_layout(const ParticleStore& p)
   h.counts = faulted_in_vector<std::uint32_t>(p.size());
   for (const NeighborPair& pair : pairs_)
     if (pair.slot != kNoSpring && pair.i < n_local_) ++h.counts[pair.i];
-  for (std::size_t i = 0; i < n_local_; ++i)
+  for (const std::uint32_t i : near_walls_)
     for (std::uint32_t c = wall_begin_[i]; c < wall_begin_[i + 1]; ++c)
       h.counts[i] += wall_candidates_[c].slot != kNoSpring;
   // next[i] starts at owner i's first entry and ends at its last's successor, so that owner
@@ -330,7 +330,7 @@ NeighborList::HistoryLayout NeighborList::history_layout(const ParticleStore& p)
   for (const NeighborPair& pair : pairs_)
     if (pair.slot != kNoSpring && pair.i < n_local_)
       put(pair.i, particle_key(p.id[pair.j]), pair.slot);
-  for (std::size_t i = 0; i < n_local_; ++i)
+  for (const std::uint32_t i : near_walls_)
     for (std::uint32_t c = wall_begin_[i]; c < wall_begin_[i + 1]; ++c)
       if (wall_candidates_[c].slot != kNoSpring)
         put(i, wall_key(wall_candidates_[c].wall), wall_candidates_[c].slot);
