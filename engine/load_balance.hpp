@@ -42,10 +42,17 @@ class LoadBalancer {
  public:
   LoadBalancer(const DecompositionConfig& config, MPI_Comm comm);
 
-  /// Adds one step of this rank's work.
-  void record(double compute_s, const ParticleStore& p);
-  /// True at the steps where loads are compared.
-  bool due(std::int64_t step) const { return step % config_.check_interval_steps == 0; }
+  /// Adds one step of this rank's work: its compute time less a list build's, which every
+  /// rank makes at the same step (the balance that matters is the steps between builds, at
+  /// each of which the ranks meet).
+  void record(double step_compute_s, const ParticleStore& p);
+  /// True where loads are compared: at the first list build after check_interval_steps
+  /// (planes moved then migrate in that build, not in one of their own), or after twice the
+  /// interval without a build. `building` must be the same on every rank.
+  bool due(bool building) const {
+    const std::int64_t interval = config_.check_interval_steps;
+    return window_.steps >= interval && (building || window_.steps >= 2 * interval);
+  }
   /// Collective. Compares the window's loads and starts a new window; in dynamic mode, when
   /// out of balance, moves the planes of d and returns true (the caller then migrates).
   bool rebalance_if_needed(const ParticleStore& p, Decomposition& d);

@@ -300,18 +300,20 @@ bool Simulation::rekey_due() const {
   return config_.decomposition.reproducible && step_ % kResortInterval == 0;
 }
 
-bool Simulation::rebuild_due(double max_displacement2_m2) {
-  // Moved planes need migration and new ghosts; balancing is collective, at the same steps.
-  bool planes_moved = false;
-  if (balancer_.due(step_))
-    collectively([&] { planes_moved = balancer_.rebalance_if_needed(store_, decomposition_); });
-  clock_.stamp(Phase::kRebalance);
+bool Simulation::rebuild_due(double max_displacement2_m2, bool rekey) {
   // The list measures displacements from its build positions rounded to single precision,
   // each off by at most kBuildPositionRounding |x|, and |x| is bounded by the domain's corners.
   const double largest_x_m =
       config_.domain_min.cwiseAbs().cwiseMax(config_.domain_max.cwiseAbs()).norm();
   const double half_skin = 0.5 * list_.skin_m() - kBuildPositionRounding * largest_x_m;
-  return planes_moved || half_skin <= 0 || max_displacement2_m2 > half_skin * half_skin;
+  const bool building = rekey || half_skin <= 0 || max_displacement2_m2 > half_skin * half_skin;
+  // Moved planes need migration and new ghosts; balancing is collective, at the same steps.
+  // It waits for a build that is due anyway, so that a move costs no build of its own.
+  bool planes_moved = false;
+  if (balancer_.due(building))
+    collectively([&] { planes_moved = balancer_.rebalance_if_needed(store_, decomposition_); });
+  clock_.stamp(Phase::kRebalance);
+  return building || planes_moved;
 }
 
 void Simulation::step() {
@@ -341,12 +343,13 @@ void Simulation::step() {
   // as work.
   start = wall_time_s();
   bool rebuilding = false;
+  double build_compute_s = 0;
   const bool rekey = rekey_due();
   try {
     moved2 = agree_on_failures_and_displacement(failure, moved2);
     comm_s += wall_time_s() - start;
     clock_.stamp(Phase::kReduce);
-    rebuilding = rebuild_due(moved2) || rekey;
+    rebuilding = rebuild_due(moved2, rekey);
   } catch (...) {
     exchange_.finish_ghost_update(store_);  // no message left pending
     throw;
@@ -361,7 +364,8 @@ void Simulation::step() {
     double build_comm_s = 0;
     rebuild(build_comm_s, rekey);
     comm_s += build_comm_s;
-    compute_s += std::max(0.0, thread_cpu_time_s() - build_start - build_comm_s);
+    build_compute_s = std::max(0.0, thread_cpu_time_s() - build_start - build_comm_s);
+    compute_s += build_compute_s;
   }
   const double forces_start = thread_cpu_time_s();
   // A failure here is reported at the next step's reduction (or at finish), with this step
@@ -377,7 +381,7 @@ void Simulation::step() {
   comm_s += wait.wall_s;
   last_compute_time_s_ = compute_s + (thread_cpu_time_s() - forces_start - wait.cpu_s);
   last_comm_time_s_ = comm_s;
-  balancer_.record(last_compute_time_s_, store_);
+  balancer_.record(last_compute_time_s_ - build_compute_s, store_);
   for (Observer* o : observers_) o->on_step(view());
   clock_.stamp(Phase::kObservers);
 }

@@ -113,7 +113,7 @@ class Simulation {
   Simulation(const CaseConfig& config, ParticleStore locals, std::int64_t step, bool restarted,
              MPI_Comm comm);
   void place_initial_planes();
-  bool rebuild_due(double max_displacement2_m2);
+  bool rebuild_due(double max_displacement2_m2, bool rekey);
   bool rekey_due() const;
   /// Migration, ghosts and lists anew; with `rekey`, new order keys (reproducible mode). A
   /// failure in the messages stops every rank at once; one in the list is left in

@@ -18,10 +18,12 @@ mpi_options=()
 [[ $sig == MPIRUN_TERM ]] && mpi_options=(--mca odls_base_sigkill_timeout $kill_timeout_s)
 mpi() { "$mpiexec" --oversubscribe "${mpi_options[@]}" -np 2 "$@"; }
 if [[ $sig == WALL || $sig == MPIRUN_TERM ]]; then
-  # Longer, so that the limit (ten times: 62 500 steps) or mpirun's delayed SIGTERM (three
-  # times) falls mid-run however fast the machine.
+  # Longer, so that the limit (ten times: 62 500 steps) or mpirun's delayed SIGTERM falls
+  # mid-run however fast the machine: the SIGTERM reaches the ranks kill_timeout_s after the
+  # run is under way, and 0.15 s (18 750 steps) took about 2.2 s on 2 ranks here, which once
+  # ended first: 0.4 s (50 000 steps) leaves the run seconds to go.
   end=0.5
-  [[ $sig == MPIRUN_TERM ]] && end=0.15
+  [[ $sig == MPIRUN_TERM ]] && end=0.4
   sed "s/^end = 0.05$/end = $end/" "$case_file" > "$out/long.toml"
   grep -q "^end = $end$" "$out/long.toml" || fail "$case_file: no 'end = 0.05' line to lengthen"
   case_file=$out/long.toml
