@@ -65,8 +65,8 @@ LoadBalancer::LoadBalancer(const DecompositionConfig& config, MPI_Comm comm)
   MPI_Comm_rank(comm_, &rank_);
 }
 
-void LoadBalancer::record(double step_compute_s, const ParticleStore& p) {
-  window_.compute_s += step_compute_s;
+void LoadBalancer::record(double compute_s, const ParticleStore& p) {
+  window_.compute_s += compute_s;
   window_.particle_steps += static_cast<double>(p.n_local());
   std::int64_t contacts = 0;
   for (std::size_t i = 0; i < p.n_local(); ++i) contacts += p.contacts[i];

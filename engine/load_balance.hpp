@@ -42,10 +42,8 @@ class LoadBalancer {
  public:
   LoadBalancer(const DecompositionConfig& config, MPI_Comm comm);
 
-  /// Adds one step of this rank's work: its compute time less a list build's, which every
-  /// rank makes at the same step (the balance that matters is the steps between builds, at
-  /// each of which the ranks meet).
-  void record(double step_compute_s, const ParticleStore& p);
+  /// Adds one step of this rank's work.
+  void record(double compute_s, const ParticleStore& p);
   /// True where loads are compared: at the first list build after check_interval_steps
   /// (planes moved then migrate in that build, not in one of their own), or after twice the
   /// interval without a build. `building` must be the same on every rank.

@@ -343,7 +343,6 @@ void Simulation::step() {
   // as work.
   start = wall_time_s();
   bool rebuilding = false;
-  double build_compute_s = 0;
   const bool rekey = rekey_due();
   try {
     moved2 = agree_on_failures_and_displacement(failure, moved2);
@@ -364,8 +363,7 @@ void Simulation::step() {
     double build_comm_s = 0;
     rebuild(build_comm_s, rekey);
     comm_s += build_comm_s;
-    build_compute_s = std::max(0.0, thread_cpu_time_s() - build_start - build_comm_s);
-    compute_s += build_compute_s;
+    compute_s += std::max(0.0, thread_cpu_time_s() - build_start - build_comm_s);
   }
   const double forces_start = thread_cpu_time_s();
   // A failure here is reported at the next step's reduction (or at finish), with this step
@@ -381,7 +379,7 @@ void Simulation::step() {
   comm_s += wait.wall_s;
   last_compute_time_s_ = compute_s + (thread_cpu_time_s() - forces_start - wait.cpu_s);
   last_comm_time_s_ = comm_s;
-  balancer_.record(last_compute_time_s_ - build_compute_s, store_);
+  balancer_.record(last_compute_time_s_, store_);
   for (Observer* o : observers_) o->on_step(view());
   clock_.stamp(Phase::kObservers);
 }
