@@ -6,7 +6,6 @@
 #include <cstring>
 #include <stdexcept>
 #include <string>
-#include <utility>
 
 #include "engine/errors.hpp"
 #include "engine/memory_usage.hpp"
@@ -114,8 +113,47 @@ Exchange::Exchange(MPI_Comm comm) : comm_(comm) {
   MPI_Comm_size(comm_, &size_);
 }
 
+Exchange::~Exchange() {
+  int finalized = 0;
+  MPI_Finalized(&finalized);
+  if (!finalized) free_rounds();
+}
+
 void Exchange::free_rounds() {
+  for (FaceRound& round : rounds_)
+    for (MPI_Datatype* t : {&round.recv_low_slots, &round.recv_high_slots})
+      if (*t != MPI_DATATYPE_NULL) MPI_Type_free(t);
   rounds_.clear();
+}
+
+namespace {
+// Ghost slots [first, first + n) as one datatype over absolute addresses: each kGhostUpdate
+// array's rows of them, in table order, which is how post_update_round packs them.
+MPI_Datatype ghost_slots(ParticleStore& p, std::size_t first, std::size_t n) {
+  if (n == 0) return MPI_DATATYPE_NULL;
+  std::vector<int> lengths;
+  std::vector<MPI_Aint> addresses;
+  for_each_stored(p, kGhostUpdate, [&](const auto&, auto& array) {
+    MPI_Aint address = 0;
+    MPI_Get_address(array.data() + first, &address);
+    addresses.push_back(address);
+    lengths.push_back(message_count(n * sizeof(array[first])));
+  });
+  MPI_Datatype type = MPI_DATATYPE_NULL;
+  MPI_Type_create_hindexed(static_cast<int>(lengths.size()), lengths.data(), addresses.data(),
+                           MPI_BYTE, &type);
+  MPI_Type_commit(&type);
+  return type;
+}
+}  // namespace
+
+void Exchange::describe_ghost_slots(ParticleStore& p) {
+  // After the last round: appending a round's ghosts may move the arrays.
+  for (FaceRound& round : rounds_) {
+    round.recv_low_slots = ghost_slots(p, round.first, round.n_low);
+    round.recv_high_slots = ghost_slots(p, round.first + round.n_low, round.n_high);
+  }
+  ghost_arrays_at_build_ = p.x.data();
 }
 
 void Exchange::post_faces(int low, int high, int tag, std::span<std::byte> recv_low,
@@ -232,19 +270,18 @@ void Exchange::build_ghosts(ParticleStore& p, const Decomposition& d, double cut
     round.high = d.neighbour(axis, 1);
     build_round(p, round, d.my_box(), cutoff_m, buffers);
   }
-  ghosts_at_build_ = p.n_ghost();
-  // The updates' buffers are kept from build to build: made anew, they would fault in page by
-  // page at each build's first update (a tenth of a 2-rank 20k window's faults). One far
-  // larger than the new ghosts need goes.
-  std::size_t send = 0, recv = 0;
+  describe_ghost_slots(p);
+  // The updates' send buffers are kept from build to build: made anew, they would fault in
+  // page by page at each build's first update (a tenth of a 2-rank 20k window's faults). One
+  // far larger than the new ghosts need goes.
+  std::size_t low = 0, high = 0;
   for (const FaceRound& round : rounds_) {
-    send = std::max({send, round.send_low.size(), round.send_high.size()});
-    recv = std::max({recv, round.n_low, round.n_high});
+    low = std::max(low, round.send_low.size());
+    high = std::max(high, round.send_high.size());
   }
   const std::size_t row = fixed_bytes(p, kGhostUpdate);
-  for (auto [buffer, rows] : {std::pair{&send_low_, send}, std::pair{&send_high_, send},
-                              std::pair{&recv_low_, recv}, std::pair{&recv_high_, recv}})
-    if (buffer->capacity() > 2 * rows * row + 4096) std::vector<std::byte>().swap(*buffer);
+  if (send_low_.capacity() > 2 * low * row + 4096) std::vector<std::byte>().swap(send_low_);
+  if (send_high_.capacity() > 2 * high * row + 4096) std::vector<std::byte>().swap(send_high_);
 }
 
 void Exchange::build_round(ParticleStore& p, FaceRound& round, const Box& box, double cutoff_m,
@@ -304,8 +341,8 @@ void Exchange::update_ghosts(ParticleStore& p) {
 void Exchange::start_ghost_update(ParticleStore& p) {
   if (update_in_flight_) throw std::logic_error("Exchange: a ghost update is already in flight");
   if (rounds_.empty()) return;
-  if (p.n_ghost() != ghosts_at_build_)
-    throw std::logic_error("Exchange: the store's ghosts changed since the ghost build");
+  if (p.x.data() != ghost_arrays_at_build_)
+    throw std::logic_error("Exchange: the store's arrays moved since the ghost build");
   post_update_round(p, rounds_.front());
   update_in_flight_ = true;
 }
@@ -318,16 +355,13 @@ void Exchange::finish_ghost_update(ParticleStore& p) {
   for (std::size_t r = 0; r < rounds_.size(); ++r) {
     if (r > 0) post_update_round(p, rounds_[r]);
     wait_all();
-    unpack_update(p, rounds_[r].first, rounds_[r].n_low, recv_low_);
-    unpack_update(p, rounds_[r].first + rounds_[r].n_low, rounds_[r].n_high, recv_high_);
   }
 }
 
 void Exchange::post_update_round(const ParticleStore& p, const FaceRound& round) {
-  // Field by field: each kGhostUpdate array's rows of the sent particles, in table order.
-  const std::size_t row = fixed_bytes(p, kGhostUpdate);
+  // Field by field, as the receiver's ghost_slots type lays the bytes out.
   const auto pack = [&](const std::vector<std::uint32_t>& sent, std::vector<std::byte>& out) {
-    out.resize(sent.size() * row);
+    out.resize(sent.size() * fixed_bytes(p, kGhostUpdate));
     std::byte* o = out.data();
     for_each_stored(p, kGhostUpdate, [&](const auto&, const auto& array) {
       for (const std::uint32_t i : sent) o = put(o, array[i]);
@@ -335,31 +369,17 @@ void Exchange::post_update_round(const ParticleStore& p, const FaceRound& round)
   };
   pack(round.send_low, send_low_);
   pack(round.send_high, send_high_);
-  // Contiguous at both ends: Open MPI's shared-memory transport then lets the receiver copy
-  // the message out of the sender's buffer (single copy) in any MPI call of its own, as the
-  // step's reduction. Received into the slots' scattered rows through a datatype, it moved only
-  // while its sender too was in an MPI call, which made the ranks meet a second time a step.
-  recv_low_.resize(round.n_low * row);
-  recv_high_.resize(round.n_high * row);
   const int tag = kTagUpdateBase + 2 * round.axis;
-  if (round.low >= 0) post_update_receive(recv_low_, round.low, tag);
-  if (round.high >= 0) post_update_receive(recv_high_, round.high, tag + 1);
+  const auto irecv = [&](MPI_Datatype slots, int source, int t) {
+    if (slots == MPI_DATATYPE_NULL)
+      post_receive(nullptr, 0, MPI_BYTE, source, t);  // no ghosts from that side
+    else
+      post_receive(MPI_BOTTOM, 1, slots, source, t);
+  };
+  if (round.low >= 0) irecv(round.recv_low_slots, round.low, tag);
+  if (round.high >= 0) irecv(round.recv_high_slots, round.high, tag + 1);
   if (round.low >= 0) post_send(send_low_, round.low, tag + 1, traffic_.ghost_update);
   if (round.high >= 0) post_send(send_high_, round.high, tag, traffic_.ghost_update);
-}
-
-void Exchange::post_update_receive(std::vector<std::byte>& buffer, int source, int tag) {
-  post_receive(buffer.data(), message_count(buffer.size()), MPI_BYTE, source, tag);
-}
-
-void Exchange::unpack_update(ParticleStore& p, std::size_t first, std::size_t n,
-                             std::span<const std::byte> buffer) {
-  const std::byte* c = buffer.data();
-  for_each_stored(p, kGhostUpdate, [&](const auto&, auto& array) {
-    const std::size_t bytes = n * sizeof(array[first]);
-    if (n > 0) std::memcpy(static_cast<void*>(&array[first]), static_cast<const void*>(c), bytes);
-    c += bytes;
-  });
 }
 
 }  // namespace grainflow

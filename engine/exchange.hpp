@@ -35,6 +35,7 @@ struct ExchangeTraffic {
 class Exchange {
  public:
   explicit Exchange(MPI_Comm comm);
+  ~Exchange();
   Exchange(const Exchange&) = delete;
   Exchange& operator=(const Exchange&) = delete;
 
@@ -61,11 +62,11 @@ class Exchange {
   /// non-blocking messages to face neighbours only, no collective.
   void update_ghosts(ParticleStore& p);
   /// update_ghosts in two halves, so that work reading no ghost can run while the messages
-  /// travel: start packs and posts the first round (the store may be read and written until
-  /// finish, its ghosts not added or removed); finish waits, puts the rows into the ghost
-  /// slots and runs the later rounds, each after the one whose ghosts it forwards. Every start
-  /// must be finished, also when the work between them throws. The store must hold the ghosts
-  /// of the last build (std::logic_error).
+  /// travel: start packs and posts the first round (the store may be read, and its non-ghost
+  /// fields written, until finish: the messages land straight in the ghost slots); finish waits
+  /// and runs the later rounds, each after the one whose ghosts it forwards. Every start must
+  /// be finished, also when the work between them throws. The store's arrays must not have
+  /// moved since the build (std::logic_error).
   void start_ghost_update(ParticleStore& p);
   void finish_ghost_update(ParticleStore& p);
 
@@ -73,12 +74,15 @@ class Exchange {
 
  private:
   /// One axis of the ghost build: the indices sent down (low) and up (high), and the ghosts
-  /// received from below and above, [first, first + n_low) then n_high more.
+  /// received from below and above, [first, first + n_low) then n_high more. An update's
+  /// message from each side is received as recv_low_slots / recv_high_slots: the kGhostUpdate
+  /// arrays' rows of those ghosts, in place (MPI_DATATYPE_NULL: no ghosts from that side).
   struct FaceRound {
     int axis = 0;
     int low = -1, high = -1;
     std::vector<std::uint32_t> send_low, send_high;
     std::size_t first = 0, n_low = 0, n_high = 0;
+    MPI_Datatype recv_low_slots = MPI_DATATYPE_NULL, recv_high_slots = MPI_DATATYPE_NULL;
   };
 
   /// Posts receives from and sends to the face neighbours low and high (-1: none) without
@@ -93,11 +97,7 @@ class Exchange {
   void build_round(ParticleStore& p, FaceRound& round, const Box& box, double cutoff_m,
                    ScratchBlock& buffers);
   void post_update_round(const ParticleStore& p, const FaceRound& round);
-  void post_update_receive(std::vector<std::byte>& buffer, int source, int tag);
-  /// An update's rows from one side (as post_update_round packs them) into ghosts [first, first +
-  /// n).
-  static void unpack_update(ParticleStore& p, std::size_t first, std::size_t n,
-                            std::span<const std::byte> buffer);
+  void describe_ghost_slots(ParticleStore& p);
   void free_rounds();
 
   MPI_Comm comm_;
@@ -111,12 +111,12 @@ class Exchange {
   std::vector<std::size_t> send_offset_, recv_offset_, cursor_;
   std::vector<std::byte> send_, recv_;
 
-  // Ghosts: the rounds of the last build, and the updates' buffers (the build's are in a
-  // ScratchBlock).
+  // Ghosts: the rounds of the last build, and the updates' send buffers (the build's are in a
+  // ScratchBlock; the updates receive into the ghost slots).
   std::vector<FaceRound> rounds_;
-  std::size_t ghosts_at_build_ = 0;
+  const void* ghost_arrays_at_build_ = nullptr;  // p.x.data(): the slots' types point into it
   bool update_in_flight_ = false;
-  std::vector<std::byte> send_low_, send_high_, recv_low_, recv_high_;
+  std::vector<std::byte> send_low_, send_high_;
 };
 
 }  // namespace grainflow
