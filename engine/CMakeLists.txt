@@ -28,6 +28,7 @@ add_library(grainflow_engine
   load_balance.cpp
   material.cpp
   memory_usage.cpp
+  displacements.cpp
   neighbor_list.cpp
   output_file.cpp
   particle_generator.cpp

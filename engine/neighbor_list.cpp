@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <limits>
 #include <memory>
 #include <span>
@@ -154,6 +155,7 @@ void NeighborList::build(ParticleStore& p, CellGrid& grid, const WallIndex& wall
   std::vector<PartnerKey> scratch = p.history.take_partner_storage();
   order_slots_as_list(scratch);
   std::vector<PartnerKey>().swap(scratch);
+  shift_m_.setZero();
   reserve_faulted_in(x_at_build_, n_local_, n_local_);
   x_at_build_.resize(n_local_);
   for (std::size_t i = 0; i < n_local_; ++i) x_at_build_[i] = p.x[i].cast<float>();
@@ -282,17 +284,32 @@ void NeighborList::build_walls(const ParticleStore& p, const CellGrid& grid,
                                double t_s) {
   // Walls only ever vanish, so one absent now stays absent until the next build.
   resize_with_spare(wall_begin_, n_local_ + 1, 0);
+  resize_with_spare(wall_margin_m_, n_local_, 0.0f);
   wall_candidates_.clear();
   near_walls_.clear();
   for (std::size_t i = 0; i < n_local_; ++i) {
     wall_begin_[i] = static_cast<std::uint32_t>(wall_candidates_.size());
-    const double reach = p.radius[i] + 0.5 * skin_m_;
+    const double r = p.radius[i], reach = r + 0.5 * skin_m_;
+    // Every wall the index does not list is farther than its reach.
+    double margin = wall_index.reach_m() - r;
+    if (!(margin >= 0.5 * skin_m_))
+      throw std::logic_error("NeighborList::build: the wall index reaches less than r + skin/2");
     for (const std::uint32_t k : wall_index.near(grid.cell_index(p.x[i]))) {
-      if (!walls[k].present_at(t_s) || walls[k].distance(p.x[i]) >= reach) continue;
-      wall_candidates_.push_back({k, slot_of(p.history, i, wall_key(k))});
+      // The plane is never farther than the polygon: a wall beyond the margin is no candidate
+      // either (the margin is at least skin/2).
+      if (!walls[k].present_at(t_s) || std::abs(walls[k].plane_distance(p.x[i])) - r >= margin)
+        continue;
+      const double distance = walls[k].distance(p.x[i]);
+      if (distance < reach)
+        wall_candidates_.push_back({k, slot_of(p.history, i, wall_key(k))});
+      else
+        margin = std::min(margin, distance - r);
     }
     if (wall_candidates_.size() > wall_begin_[i])
       near_walls_.push_back(static_cast<std::uint32_t>(i));
+    // Less the error of the rounded build position (kBuildPositionRounding |x|), rounded down.
+    wall_margin_m_[i] = static_cast<float>((margin - kBuildPositionRounding * p.x[i].norm()) *
+                                           (1 - std::ldexp(1.0, -20)));
   }
   wall_begin_[n_local_] = static_cast<std::uint32_t>(wall_candidates_.size());
   trim(wall_candidates_);
@@ -421,14 +438,31 @@ std::span<std::byte> NeighborList::idle_storage() {
   return built_ ? std::span<std::byte>() : unused_pairs_storage();
 }
 
-double NeighborList::max_displacement2_m2(const ParticleStore& p) const {
+Displacements NeighborList::displacements(const ParticleStore& p) const {
   // A build that failed part way has no positions: as good as moved (the failure stops the run
   // at the next reduction anyway).
-  if (x_at_build_.size() != n_local_) return std::numeric_limits<double>::infinity();
-  double max2 = 0;
-  for (std::size_t i = 0; i < n_local_; ++i)
-    max2 = std::max(max2, (p.x[i] - x_at_build_[i].cast<double>()).squaredNorm());
-  return max2;
+  if (x_at_build_.size() != n_local_ || wall_margin_m_.size() < n_local_) {
+    Displacements d;
+    d.spread2_m2 = std::numeric_limits<double>::infinity();
+    return d;
+  }
+  return measure_displacements(std::span(p.x).first(n_local_), x_at_build_,
+                               std::span(wall_margin_m_).first(n_local_), shift_m_);
+}
+
+bool NeighborList::outdated(const Displacements& all_ranks, double rounding_m) const {
+  // Two particles i, j that were not listed were r_i + r_j + skin apart or more; they have come
+  // closer by at most |d_i - d_j| <= |d_i - shift| + |d_j - shift|.
+  const double half_skin = 0.5 * skin_m_ - rounding_m;
+  return half_skin <= 0 || all_ranks.wall_excess_m2 > 0 ||
+         !(all_ranks.spread2_m2 <= half_skin * half_skin);
+}
+
+void NeighborList::follow(const Displacements& all_ranks) {
+  // The centre of the displacements' bounding box: the spread from it is at most half the
+  // box's diagonal. With no local anywhere, the shift stays.
+  const Vec3 lo = -all_ranks.neg_min_m, hi = all_ranks.max_m;
+  if ((lo.array() <= hi.array()).all()) shift_m_ = 0.5 * (lo + hi);
 }
 
 std::size_t NeighborList::memory_bytes() const {
@@ -436,7 +470,7 @@ std::size_t NeighborList::memory_bytes() const {
          wall_candidates_.capacity() * sizeof(WallCandidate) + springs_.capacity() * sizeof(Vec3) +
          near_walls_.capacity() * sizeof(std::uint32_t) +
          x_at_build_.capacity() * sizeof(Eigen::Vector3f) +
-         free_slots_.capacity() * sizeof(std::int32_t) +
+         wall_margin_m_.capacity() * sizeof(float) + free_slots_.capacity() * sizeof(std::int32_t) +
          sort_scratch_.capacity() * sizeof(NeighborPair);
 }
 

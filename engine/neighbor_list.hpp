@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "engine/cell_grid.hpp"
+#include "engine/displacements.hpp"
 #include "engine/large_page_allocator.hpp"
 #include "engine/particle_store.hpp"
 #include "engine/wall_index.hpp"
@@ -45,7 +46,12 @@ enum class ListPart { kLocalOnly, kRest };
 /// Built from the cell grid at a build step (as LAMMPS' `neighbor SKIN bin` with
 /// `neigh_modify check yes`): pairs of a local with a local or a ghost whose centres are closer
 /// than r_i + r_j + skin, and per local the walls closer than r + skin/2. It stays valid while
-/// no particle has moved more than skin/2 since the build. Between builds the tangential
+/// no two particles have moved towards each other by more than the skin since the build, and
+/// no particle has moved as far as its wall margin (the distance it would need to touch a wall
+/// it has no candidate for; at least skin/2). LAMMPS asks that no particle move more than
+/// skin/2; here the displacements are measured from a shift common to all, their centre, so
+/// that a stream falling through a resting bed does not rebuild the list twice as often as
+/// it must (docs/performance.md, seventeenth round). Between builds the tangential
 /// springs live in its slots: build() takes them from the owners' histories and
 /// store_history() puts them back. A slot holds history_width Vec3s (the tangential spring,
 /// then the rolling spring if the case has one), as the histories' entries do.
@@ -75,10 +81,25 @@ class NeighborList {
   /// the build may use for its transient buffers; empty while the list is built.
   std::span<std::byte> idle_storage();
 
-  /// Largest distance any local has moved since the build, squared, m^2, as measured from
-  /// the build positions rounded to single precision (kBuildPositionRounding bounds the error).
-  double max_displacement2_m2(const ParticleStore& p) const;
+  /// This rank's locals' displacements since the build, measured from the build positions
+  /// rounded to single precision (kBuildPositionRounding |x| bounds the error; the wall margins
+  /// allow for it).
+  Displacements displacements(const ParticleStore& p) const;
+  /// Whether the list may miss a contact, given every rank's displacements merged (each
+  /// measured to within `rounding_m`): two particles may have moved towards each other by more
+  /// than the skin, or a local may have reached its wall margin.
+  bool outdated(const Displacements& all_ranks, double rounding_m) const;
+  /// Moves the shift the displacements are measured from to the centre of the merged ones, for
+  /// the next step's measure (every rank alike); the build makes it zero.
+  void follow(const Displacements& all_ranks);
   double skin_m() const { return skin_m_; }
+  /// The reach a wall index for this list should have (WallIndex): a skin beyond the
+  /// candidates' r + skin/2, so that a local far from the walls may move a skin and a half
+  /// before its wall margin outdates the list, more than the spread test lets any particle move
+  /// from the resting ones (a skin).
+  static double wall_index_reach_m(double max_radius_m, double skin_m) {
+    return max_radius_m + 1.5 * skin_m;
+  }
 
   std::span<NeighborPair> pairs() { return pairs_; }
   std::span<const NeighborPair> pairs() const { return pairs_; }
@@ -157,6 +178,10 @@ class NeighborList {
   std::size_t slots_at_build_ = 0;  // springs_.size() after the build
   std::size_t begun_ = 0;  // slots added between the last two builds (ended ones are reused)
   std::vector<Eigen::Vector3f> x_at_build_;  // locals' positions at the build, rounded
+  // Per local, how far it may move from its build position before it could touch a wall it has
+  // no candidate for, m (rounded down, less its build position's rounding).
+  std::vector<float> wall_margin_m_;
+  Vec3 shift_m_ = Vec3::Zero();  // the displacements are measured from it
   // Pairs of two locals and pairs with a ghost at the last build, for sizing the next.
   std::pair<std::size_t, std::size_t> pairs_at_last_build_{0, 0};
 };

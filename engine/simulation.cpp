@@ -173,7 +173,8 @@ void Simulation::fit_grid_to_particles() {
   wall_index_.reset();
   grid_.reset();
   grid_.emplace(make_grid(config_, region->lo, region->hi, cell_size_m_));
-  wall_index_.emplace(*grid_, walls_, max_radius_m_ + 0.5 * list_.skin_m());
+  wall_index_.emplace(*grid_, walls_,
+                      NeighborList::wall_index_reach_m(max_radius_m_, list_.skin_m()));
   grid_box_ = *region;
 }
 
@@ -279,19 +280,24 @@ void Simulation::notify_start() {
   for (Observer* o : observers_) o->on_start(view());
 }
 
-double Simulation::agree_on_failures_and_displacement(const std::string& failure,
-                                                      double max_displacement2_m2) {
+Displacements Simulation::agree_on_failures_and_displacement(const std::string& failure,
+                                                             const Displacements& moved) {
   // One reduction a step: whether any rank failed (here or in the last force evaluation), how
-  // far any particle has moved since the list was built, and whether any rank was asked to
+  // far the particles have moved since the list was built, and whether any rank was asked to
   // stop (a signal, the wall-time limit): every rank then stops after this same step.
-  const std::array<double, 3> mine{failure.empty() ? 0.0 : 1.0, max_displacement2_m2,
-                                   static_cast<double>(local_stop_request())};
-  std::array<double, 3> all{};
-  MPI_Allreduce(mine.data(), all.data(), 3, MPI_DOUBLE, MPI_MAX, comm_);
+  constexpr int kMoved = Displacements::kDoubles;
+  std::array<double, 2 + kMoved> mine{failure.empty() ? 0.0 : 1.0,
+                                      static_cast<double>(local_stop_request())};
+  const std::array<double, kMoved> m = moved.as_doubles();
+  std::copy(m.begin(), m.end(), mine.begin() + 2);
+  std::array<double, 2 + kMoved> all{};
+  MPI_Allreduce(mine.data(), all.data(), 2 + kMoved, MPI_DOUBLE, MPI_MAX, comm_);
   if (!failure.empty()) throw RunError(failure);
   if (all[0] > 0) throw PeerFailure(step_context() + "another rank failed");
-  if (stop_ == 0) stop_ = static_cast<int>(all[2]);
-  return all[1];
+  if (stop_ == 0) stop_ = static_cast<int>(all[1]);
+  std::array<double, kMoved> merged;
+  std::copy(all.begin() + 2, all.end(), merged.begin());
+  return Displacements::from_doubles(merged);
 }
 
 bool Simulation::rekey_due() const {
@@ -300,13 +306,13 @@ bool Simulation::rekey_due() const {
   return config_.decomposition.reproducible && step_ % kResortInterval == 0;
 }
 
-bool Simulation::rebuild_due(double max_displacement2_m2, bool rekey) {
+bool Simulation::rebuild_due(const Displacements& moved, bool rekey) {
   // The list measures displacements from its build positions rounded to single precision,
   // each off by at most kBuildPositionRounding |x|, and |x| is bounded by the domain's corners.
   const double largest_x_m =
       config_.domain_min.cwiseAbs().cwiseMax(config_.domain_max.cwiseAbs()).norm();
-  const double half_skin = 0.5 * list_.skin_m() - kBuildPositionRounding * largest_x_m;
-  const bool building = rekey || half_skin <= 0 || max_displacement2_m2 > half_skin * half_skin;
+  const bool building = rekey || list_.outdated(moved, kBuildPositionRounding * largest_x_m);
+  list_.follow(moved);  // a build makes the shift zero again
   // Moved planes need migration and new ghosts; balancing is collective, at the same steps.
   // It waits for a build that is due anyway, so that a move costs no build of its own.
   bool planes_moved = false;
@@ -333,9 +339,9 @@ void Simulation::step() {
   clock_.stamp(Phase::kGhostPost);
 
   const double check_start = thread_cpu_time_s();
-  double moved2 = 0;
+  Displacements moved;
   std::string failure = std::exchange(pending_failure_, {});
-  if (failure.empty()) failure = check_state(moved2);
+  if (failure.empty()) failure = check_state(moved);
   compute_s += thread_cpu_time_s() - check_start;
   clock_.stamp(Phase::kCheck);
 
@@ -345,10 +351,10 @@ void Simulation::step() {
   bool rebuilding = false;
   const bool rekey = rekey_due();
   try {
-    moved2 = agree_on_failures_and_displacement(failure, moved2);
+    moved = agree_on_failures_and_displacement(failure, moved);
     comm_s += wall_time_s() - start;
     clock_.stamp(Phase::kReduce);
-    rebuilding = rebuild_due(moved2, rekey);
+    rebuilding = rebuild_due(moved, rekey);
   } catch (...) {
     exchange_.finish_ghost_update(store_);  // no message left pending
     throw;
@@ -397,7 +403,7 @@ void Simulation::advance_until(double end_time_s) {
 
 void Simulation::finish() {
   if (!started_) notify_start();
-  agree_on_failures_and_displacement(std::exchange(pending_failure_, {}), 0);
+  agree_on_failures_and_displacement(std::exchange(pending_failure_, {}), Displacements{});
   for (Observer* o : observers_) o->on_finish(view());
 }
 
@@ -432,8 +438,8 @@ std::string Simulation::step_context() const {
   return out.str();
 }
 
-std::string Simulation::check_state(double& max_displacement2_m2) const {
-  max_displacement2_m2 = list_.max_displacement2_m2(store_);
+std::string Simulation::check_state(Displacements& moved) const {
+  moved = list_.displacements(store_);
   // The fast pass: a sum of the nine components is finite only if each is (NaN and infinity
   // propagate); only when it or the domain test fails is the particle looked at closely.
   const std::size_t n = store_.n_local();

@@ -113,7 +113,7 @@ class Simulation {
   Simulation(const CaseConfig& config, ParticleStore locals, std::int64_t step, bool restarted,
              MPI_Comm comm);
   void place_initial_planes();
-  bool rebuild_due(double max_displacement2_m2, bool rekey);
+  bool rebuild_due(const Displacements& moved, bool rekey);
   bool rekey_due() const;
   /// Migration, ghosts and lists anew; with `rekey`, new order keys (reproducible mode). A
   /// failure in the messages stops every rank at once; one in the list is left in
@@ -137,10 +137,10 @@ class Simulation {
   /// no ghost is done.
   GhostWait evaluate_forces(double spring_dt_s, bool ghosts_in_flight);
   void collectively(const std::function<void()>& work) const;
-  double agree_on_failures_and_displacement(const std::string& failure,
-                                            double max_displacement2_m2);
+  Displacements agree_on_failures_and_displacement(const std::string& failure,
+                                                   const Displacements& moved);
   std::string step_context() const;
-  std::string check_state(double& max_displacement2_m2) const;
+  std::string check_state(Displacements& moved) const;
   void resort();
   void notify_start();
 

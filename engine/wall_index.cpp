@@ -5,10 +5,10 @@
 
 namespace grainflow {
 
-WallIndex::WallIndex(const CellGrid& grid, const std::vector<PolygonWall>& walls,
-                     double max_radius_m) {
+WallIndex::WallIndex(const CellGrid& grid, const std::vector<PolygonWall>& walls, double reach_m)
+    : reach_m_(reach_m) {
   const Vec3& h = grid.cell_size();
-  const double reach = 0.5 * h.norm() + max_radius_m;
+  const double reach = 0.5 * h.norm() + reach_m;
   std::vector<std::pair<std::uint32_t, std::uint32_t>> cell_wall;  // (cell, wall)
   for (std::uint32_t k = 0; k < walls.size(); ++k) {
     const auto lo = grid.cell_coords(walls[k].bounding_min() - Vec3::Constant(reach));

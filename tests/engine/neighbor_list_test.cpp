@@ -1,6 +1,7 @@
 // The Verlet list against brute force: every pair within r_i + r_j + skin with at least one
-// local is listed once, in canonical orientation; after moves of less than half the skin every
-// touching pair is still listed; the canonical order; springs survive a build and a
+// local is listed once, in canonical orientation; while the list is not outdated (moves of less
+// than half the skin from a common shift, and within each particle's wall margin) every
+// touching pair and wall is still listed; the canonical order; springs survive a build and a
 // store_history unchanged; wall candidates are the walls within r + skin/2.
 #include "engine/neighbor_list.hpp"
 
@@ -211,7 +212,7 @@ TEST(NeighborList, KeepsEveryTouchingPairWhileMovesStayBelowHalfTheSkin) {
     const Vec3 dir = Vec3(n(rng), n(rng), n(rng)).normalized();
     f.s.x[i] += 0.4999 * kSkin * dir;  // ghosts too: their owners move them alike
   }
-  EXPECT_LE(f.list.max_displacement2_m2(f.s), 0.25 * kSkin * kSkin);
+  EXPECT_FALSE(f.list.outdated(f.list.displacements(f.s), 0.0));
   std::set<std::pair<std::uint64_t, std::uint64_t>> listed;
   for (const NeighborPair& p : f.list.pairs()) listed.insert({f.s.id[p.i], f.s.id[p.j]});
   const auto touching = brute_force(f.s, 0.0);
@@ -219,7 +220,99 @@ TEST(NeighborList, KeepsEveryTouchingPairWhileMovesStayBelowHalfTheSkin) {
   for (const auto& pair : touching) EXPECT_TRUE(listed.contains(pair));
   // One particle moved past half the skin is seen.
   f.s.x[0] = x0 + Vec3(0.6 * kSkin, 0, 0);
-  EXPECT_GT(f.list.max_displacement2_m2(f.s), 0.25 * kSkin * kSkin);
+  EXPECT_TRUE(f.list.outdated(f.list.displacements(f.s), 0.0));
+}
+
+// A floor at height z and a wall at x = x_side, across the fixture's box.
+std::vector<PolygonWall> floor_and_side(double z, double x_side) {
+  return {PolygonWall("floor", {Vec3(-1, -1, z), Vec3(1, -1, z), Vec3(1, 1, z), Vec3(-1, 1, z)},
+                      std::nullopt),
+          PolygonWall(
+              "side",
+              {Vec3(x_side, -1, -1), Vec3(x_side, 1, -1), Vec3(x_side, 1, 1), Vec3(x_side, -1, 1)},
+              std::nullopt)};
+}
+
+// One step of a run on one rank: its displacements are all ranks', the shift follows them.
+bool outdated_after_follow(NeighborList& list, const ParticleStore& s) {
+  list.follow(list.displacements(s));
+  return list.outdated(list.displacements(s), 0.0);
+}
+
+TEST(NeighborList, ACommonDriftOutdatesTheListOnlyPastTheWallMargin) {
+  // Walls 2 mm outside the box, farther than the index reaches: every margin is the index's.
+  Fixture f;
+  f.walls = floor_and_side(-2e-3, -2e-3);
+  const WallIndex index(f.grid, f.walls, NeighborList::wall_index_reach_m(1.175e-3, kSkin));
+  f.list.build(f.s, f.grid, index, f.walls, 0.0, false);
+  // Every particle, ghosts too, drifts by the same 1.4 skins in small steps: no two come
+  // closer, and none reaches its margin (at least a skin and a half).
+  const Vec3 step = Vec3(1, -1, 1).normalized() * (0.1 * kSkin);
+  for (int k = 0; k < 14; ++k) {
+    for (Vec3& x : f.s.x) x += step;
+    EXPECT_FALSE(outdated_after_follow(f.list, f.s)) << "step " << k;
+  }
+  // The largest sphere's margin is 1.5 skins: past it the list is outdated.
+  for (int k = 0; k < 2; ++k)
+    for (Vec3& x : f.s.x) x += step;
+  EXPECT_TRUE(outdated_after_follow(f.list, f.s));
+}
+
+// Whether every touching pair is listed and every touching wall is a candidate.
+void expect_every_contact_listed(const ParticleStore& s, NeighborList& list,
+                                 const std::vector<PolygonWall>& walls) {
+  std::set<std::pair<std::uint64_t, std::uint64_t>> listed;
+  for (const NeighborPair& p : list.pairs()) listed.insert({s.id[p.i], s.id[p.j]});
+  for (const auto& pair : brute_force(s, 0.0)) EXPECT_TRUE(listed.contains(pair));
+  for (std::size_t i = 0; i < s.n_local(); ++i)
+    for (std::uint32_t k = 0; k < walls.size(); ++k) {
+      if (walls[k].distance(s.x[i]) >= s.radius[i]) continue;
+      const auto c = list.walls_of(i);
+      EXPECT_TRUE(
+          std::any_of(c.begin(), c.end(), [&](const WallCandidate& w) { return w.wall == k; }))
+          << "particle " << s.id[i] << " touches wall " << k << " unlisted";
+    }
+}
+
+TEST(NeighborList, ListsEveryContactWhileNotOutdated) {
+  // Random moves against brute force: a common drift and each particle's own move of 0.3 to
+  // 0.75 skins. In even trials the walls cut through the particles and the drift is
+  // up to half a skin; in odd ones they stand outside the index's reach and the drift is up to
+  // a skin and a half. Whenever the list says it is not outdated, no contact is missed.
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  int valid = 0, valid_near_walls = 0, valid_beyond_half_skin = 0, outdated = 0;
+  for (int trial = 0; trial < 60; ++trial) {
+    const bool near_walls = trial % 2 == 0;
+    const std::vector<PolygonWall> walls =
+        near_walls ? floor_and_side(0.01, 0.02) : floor_and_side(-2e-3, -2e-3);
+    ParticleStore s = random_store(1500, 300, 100 + static_cast<std::uint64_t>(trial));
+    CellGrid grid(kLo, kHi, 2.001 * 1.175e-3 + kSkin);
+    const WallIndex index(grid, walls, NeighborList::wall_index_reach_m(1.175e-3, kSkin));
+    NeighborList list(kSkin);
+    list.build(s, grid, index, walls, 0.0, false);
+    const Vec3 drift = Vec3(u(rng), u(rng), u(rng)).normalized() * (u(rng) + 1) *
+                       ((near_walls ? 0.25 : 0.75) * kSkin);
+    // Each particle's own move: forwards or backwards along one axis, so that pairs along it
+    // close in by up to twice the move.
+    const double own = (0.3 + 0.15 * (trial / 2 % 4)) * kSkin;
+    const Vec3 axis = Vec3(u(rng), u(rng), u(rng)).normalized();
+    for (Vec3& x : s.x) x += drift + (u(rng) < 0 ? -own : own) * axis;
+    if (outdated_after_follow(list, s)) {
+      ++outdated;
+      continue;
+    }
+    ++valid;
+    valid_near_walls += near_walls;
+    valid_beyond_half_skin += drift.norm() > 0.5 * kSkin;
+    expect_every_contact_listed(s, list, walls);
+  }
+  // The test proves something only if both answers occur, near walls too, and the list
+  // outlives a drift past half the skin (where LAMMPS' test would rebuild).
+  EXPECT_GT(outdated, 5);
+  EXPECT_GT(valid_near_walls, 3);
+  EXPECT_GT(valid_beyond_half_skin, 3);
+  EXPECT_GT(valid, 10);
 }
 
 TEST(NeighborList, SpringsGoIntoSlotsAndBackToTheirOwnersUnchanged) {
