@@ -37,8 +37,7 @@ class ContactForces {
   ContactForces(HertzMindlin particle_law, HertzMindlin wall_law, Vec3 gravity,
                 const std::vector<PolygonWall>& walls);
 
-  /// Gravity, the pairs of ListPart::kLocalOnly and the walls: what reads no ghost, and so can
-  /// run while the ghosts' positions are in flight.
+  /// Gravity, the pairs of ListPart::kLocalOnly and the walls: what reads no ghost.
   ContactCounts compute_local(ParticleStore& p, NeighborList& list, double t_s, double dt_s) const;
   /// The pairs of ListPart::kRest (those with a ghost; all of them in reproducible mode).
   std::int64_t add_remaining_pairs(ParticleStore& p, NeighborList& list, double dt_s) const;

@@ -39,8 +39,8 @@ using PairVector = std::vector<NeighborPair, LargePageAllocator<NeighborPair>>;
 /// particle's distance from its rounded build position errs by at most this times |x|.
 inline constexpr double kBuildPositionRounding = 0x1p-24;
 
-/// The two parts of the list: the pairs of two locals, which can be evaluated while the
-/// ghosts' positions are still in flight, and the rest (in reproducible mode: every pair).
+/// The two parts of the list: the pairs of two locals, which read no ghost, and the rest (in
+/// reproducible mode: every pair).
 enum class ListPart { kLocalOnly, kRest };
 
 /// Built from the cell grid at a build step (as LAMMPS' `neighbor SKIN bin` with

@@ -230,27 +230,12 @@ double Simulation::peak_total_anonymous_bytes() {
   return memory_peak_.peak_bytes();
 }
 
-Simulation::GhostWait Simulation::evaluate_forces(double spring_dt_s, bool ghosts_in_flight) {
-  ContactCounts counts;
-  try {
-    counts = forces_.compute_local(store_, list_, time_s_, spring_dt_s);
-    clock_.stamp(Phase::kLocalPairs);
-  } catch (...) {
-    if (ghosts_in_flight) exchange_.finish_ghost_update(store_);  // no message left pending
-    throw;
-  }
-  GhostWait wait;
-  if (ghosts_in_flight) {
-    // Both clocks: a rank that shares a core waits longer than it polls.
-    const double wall_start = wall_time_s(), cpu_start = thread_cpu_time_s();
-    exchange_.finish_ghost_update(store_);
-    wait = {wall_time_s() - wall_start, thread_cpu_time_s() - cpu_start};
-    clock_.stamp(Phase::kGhostWait);
-  }
+void Simulation::evaluate_forces(double spring_dt_s) {
+  ContactCounts counts = forces_.compute_local(store_, list_, time_s_, spring_dt_s);
+  clock_.stamp(Phase::kLocalPairs);
   counts.particle_pairs += forces_.add_remaining_pairs(store_, list_, spring_dt_s);
   clock_.stamp(Phase::kGhostPairs);
   last_contacts_ = counts;
-  return wait;
 }
 
 void Simulation::notify_start() {
@@ -271,7 +256,7 @@ void Simulation::notify_start() {
   // restart) must not add a spring increment that the uninterrupted run never made.
   collectively([&] {
     try {
-      evaluate_forces(0.0, false);
+      evaluate_forces(0.0);
     } catch (const RunError& e) {
       throw RunError("at the start: " + std::string(e.what()));
     }
@@ -332,7 +317,7 @@ void Simulation::step() {
   compute_s = thread_cpu_time_s() - compute_s;
   clock_.stamp(Phase::kPredict);
   // The ghosts' new x, v, w travel while this rank checks its state and waits in the reduction
-  // (MPI moves them there), and while it evaluates what reads no ghost.
+  // (MPI moves them there, both ranks being in an MPI call).
   double start = wall_time_s();
   exchange_.start_ghost_update(store_);
   double comm_s = wall_time_s() - start;
@@ -359,11 +344,15 @@ void Simulation::step() {
     exchange_.finish_ghost_update(store_);  // no message left pending
     throw;
   }
+  // The update has mostly arrived in the reduction; taken whole now, it makes the reduction
+  // the step's one meeting. Waited for after the pairs of two locals instead, it made two: a
+  // rank with more particles and fewer contacts waited at one, the other rank at the other
+  // (docs/performance.md, seventeenth round). Superseded by the new ghosts at a build.
+  start = wall_time_s();
+  exchange_.finish_ghost_update(store_);
+  comm_s += wall_time_s() - start;
+  clock_.stamp(Phase::kGhostWait);
   if (rebuilding) {
-    start = wall_time_s();
-    exchange_.finish_ghost_update(store_);  // superseded by the new ghosts
-    comm_s += wall_time_s() - start;
-    clock_.stamp(Phase::kGhostWait);
     // The CPU time of a build less its messages (polled, so CPU time there is wall time).
     const double build_start = thread_cpu_time_s();
     double build_comm_s = 0;
@@ -374,16 +363,14 @@ void Simulation::step() {
   const double forces_start = thread_cpu_time_s();
   // A failure here is reported at the next step's reduction (or at finish), with this step
   // named, so that a step stays one collective.
-  GhostWait wait;
   try {
-    if (pending_failure_.empty()) wait = evaluate_forces(dt_s_, !rebuilding);  // else no list
+    if (pending_failure_.empty()) evaluate_forces(dt_s_);  // else no list
   } catch (const std::exception& e) {
     pending_failure_ = step_context() + e.what();
   }
   if (pending_failure_.empty()) integrator_->correct(store_, dt_s_);
   clock_.stamp(Phase::kCorrect);
-  comm_s += wait.wall_s;
-  last_compute_time_s_ = compute_s + (thread_cpu_time_s() - forces_start - wait.cpu_s);
+  last_compute_time_s_ = compute_s + (thread_cpu_time_s() - forces_start);
   last_comm_time_s_ = comm_s;
   balancer_.record(last_compute_time_s_, store_);
   for (Observer* o : observers_) o->on_step(view());

@@ -127,15 +127,8 @@ class Simulation {
   /// Makes the cell grid (and wall index) anew when the particles have outgrown it or need
   /// far less of it (grid_region).
   void fit_grid_to_particles();
-  /// Time spent waiting for the ghosts, s: wall time (communication) and the thread CPU time
-  /// polled meanwhile (not compute).
-  struct GhostWait {
-    double wall_s = 0;
-    double cpu_s = 0;
-  };
-  /// With ghosts_in_flight, finishes the ghost update started before, once the work that reads
-  /// no ghost is done.
-  GhostWait evaluate_forces(double spring_dt_s, bool ghosts_in_flight);
+  /// Gravity, the contacts and their springs, with the ghosts up to date.
+  void evaluate_forces(double spring_dt_s);
   void collectively(const std::function<void()>& work) const;
   Displacements agree_on_failures_and_displacement(const std::string& failure,
                                                    const Displacements& moved);
