@@ -18,6 +18,31 @@ Displacements Displacements::from_doubles(const std::array<double, kDoubles>& d)
   return {d[0], d[1], Vec3(d[2], d[3], d[4]), Vec3(d[5], d[6], d[7])};
 }
 
+namespace {
+void require_one_length(std::span<const Vec3> x, std::span<const Eigen::Vector3f> x_at_build,
+                        std::span<const float> wall_margin_m) {
+  if (x_at_build.size() != x.size() || wall_margin_m.size() != x.size())
+    throw std::logic_error("measure_displacements: arrays of different lengths");
+}
+}  // namespace
+
+Displacements measure_displacements_one_by_one(std::span<const Vec3> x,
+                                               std::span<const Eigen::Vector3f> x_at_build,
+                                               std::span<const float> wall_margin_m,
+                                               const Vec3& shift_m) {
+  require_one_length(x, x_at_build, wall_margin_m);
+  Displacements d;
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    const Vec3 moved = x[i] - x_at_build[i].cast<double>();
+    d.spread2_m2 = std::max(d.spread2_m2, (moved - shift_m).squaredNorm());
+    const double m = wall_margin_m[i];
+    d.wall_excess_m2 = std::max(d.wall_excess_m2, moved.squaredNorm() - m * m);
+    d.max_m = d.max_m.cwiseMax(moved);
+    d.neg_min_m = d.neg_min_m.cwiseMax(-moved);
+  }
+  return d;
+}
+
 #if defined(__AVX512F__) && defined(__AVX512VL__)
 // Eight points at a time: their positions and build positions loaded as flat arrays (three
 // packs of eight doubles, three of eight floats), the displacements' components taken apart by
@@ -28,8 +53,7 @@ Displacements measure_displacements(std::span<const Vec3> x,
                                     std::span<const float> wall_margin_m, const Vec3& shift_m) {
   static_assert(sizeof(Vec3) == 3 * sizeof(double) && sizeof(Eigen::Vector3f) == 3 * sizeof(float),
                 "3-vectors are packed");
-  if (x_at_build.size() != x.size() || wall_margin_m.size() != x.size())
-    throw std::logic_error("measure_displacements: arrays of different lengths");
+  require_one_length(x, x_at_build, wall_margin_m);
   const auto* xs = reinterpret_cast<const double*>(x.data());
   const auto* x0s = reinterpret_cast<const float*>(x_at_build.data());
   // Flat position 3p + c of a pack is component c of its point p. Along x, points 0-5 come
@@ -96,18 +120,7 @@ Displacements measure_displacements(std::span<const Vec3> x,
 Displacements measure_displacements(std::span<const Vec3> x,
                                     std::span<const Eigen::Vector3f> x_at_build,
                                     std::span<const float> wall_margin_m, const Vec3& shift_m) {
-  if (x_at_build.size() != x.size() || wall_margin_m.size() != x.size())
-    throw std::logic_error("measure_displacements: arrays of different lengths");
-  Displacements d;
-  for (std::size_t i = 0; i < x.size(); ++i) {
-    const Vec3 moved = x[i] - x_at_build[i].cast<double>();
-    d.spread2_m2 = std::max(d.spread2_m2, (moved - shift_m).squaredNorm());
-    const double m = wall_margin_m[i];
-    d.wall_excess_m2 = std::max(d.wall_excess_m2, moved.squaredNorm() - m * m);
-    d.max_m = d.max_m.cwiseMax(moved);
-    d.neg_min_m = d.neg_min_m.cwiseMax(-moved);
-  }
-  return d;
+  return measure_displacements_one_by_one(x, x_at_build, wall_margin_m, shift_m);
 }
 #endif
 

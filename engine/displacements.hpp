@@ -33,5 +33,11 @@ struct Displacements {
 Displacements measure_displacements(std::span<const Vec3> x,
                                     std::span<const Eigen::Vector3f> x_at_build,
                                     std::span<const float> wall_margin_m, const Vec3& shift_m);
+/// measure_displacements one point at a time, the same but for the squares' rounding: the
+/// version without AVX-512, and the reference the packed one is tested against.
+Displacements measure_displacements_one_by_one(std::span<const Vec3> x,
+                                               std::span<const Eigen::Vector3f> x_at_build,
+                                               std::span<const float> wall_margin_m,
+                                               const Vec3& shift_m);
 
 }  // namespace grainflow

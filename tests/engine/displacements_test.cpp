@@ -1,31 +1,17 @@
-// The displacement measure against a plain loop: every count of points (the packed version's
-// partial last pack), shifts, margins, and each bound's point anywhere in the arrays.
+// The displacement measure against the one-point-at-a-time version: every count of points (the
+// packed version's partial last pack), shifts, margins, and each bound's point anywhere in the
+// arrays.
 #include "engine/displacements.hpp"
 
 #include <gtest/gtest.h>
 
-#include <algorithm>
 #include <random>
 #include <vector>
 
 namespace grainflow {
 namespace {
 
-Displacements plain(const std::vector<Vec3>& x, const std::vector<Eigen::Vector3f>& x0,
-                    const std::vector<float>& margin, const Vec3& shift) {
-  Displacements d;
-  for (std::size_t i = 0; i < x.size(); ++i) {
-    const Vec3 moved = x[i] - x0[i].cast<double>();
-    d.spread2_m2 = std::max(d.spread2_m2, (moved - shift).squaredNorm());
-    d.wall_excess_m2 =
-        std::max(d.wall_excess_m2, moved.squaredNorm() - double{margin[i]} * margin[i]);
-    d.max_m = d.max_m.cwiseMax(moved);
-    d.neg_min_m = d.neg_min_m.cwiseMax(-moved);
-  }
-  return d;
-}
-
-TEST(Displacements, MatchAPlainLoopForEveryCount) {
+TEST(Displacements, MatchOnePointAtATimeForEveryCount) {
   std::mt19937_64 rng(5);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   for (std::size_t n = 0; n <= 41; ++n) {
@@ -39,7 +25,7 @@ TEST(Displacements, MatchAPlainLoopForEveryCount) {
     }
     const Vec3 shift(1e-4 * u(rng), -2e-4, 3e-4);
     const Displacements got = measure_displacements(x, x0, margin, shift);
-    const Displacements want = plain(x, x0, margin, shift);
+    const Displacements want = measure_displacements_one_by_one(x, x0, margin, shift);
     const double tol = 1e-15;
     EXPECT_NEAR(got.spread2_m2, want.spread2_m2, tol) << n;
     if (n == 0) {
