@@ -124,7 +124,7 @@ Simulation::Simulation(const CaseConfig& config, ParticleStore locals, std::int6
       memory_peak_(comm),
       step_(step),
       time_s_(static_cast<double>(step) * config.time_step_s),
-      last_resort_step_(step),
+      last_resort_step_(step - kResortInterval),  // the first build sorts
       restarted_(restarted) {
   if (store_.n_ghost() != 0) throw std::logic_error("Simulation: initial particles with ghosts");
   store_.set_gear_derivatives(config.integrator == IntegratorKind::kGear5);
@@ -288,7 +288,7 @@ Displacements Simulation::agree_on_failures_and_displacement(const std::string& 
 bool Simulation::rekey_due() const {
   // Every run of a reproducible case changes its keys at the same steps, and builds its lists
   // there (a list's order follows the keys at its build).
-  return config_.decomposition.reproducible && step_ % kResortInterval == 0;
+  return config_.decomposition.reproducible && step_ % kRekeyInterval == 0;
 }
 
 bool Simulation::rebuild_due(const Displacements& moved, bool rekey) {
@@ -463,19 +463,17 @@ void Simulation::resort() {
   // the particles (engine/canonical_order).
   const std::size_t n = store_.n_local();
   std::vector<std::size_t> order = faulted_in_vector<std::size_t>(n);
-  std::iota(order.begin(), order.end(), std::size_t{0});
   if (config_.decomposition.reproducible) {
+    std::iota(order.begin(), order.end(), std::size_t{0});
     std::sort(order.begin(), order.end(),
               [&](std::size_t a, std::size_t b) { return canonically_before(store_, a, b); });
   } else {
-    if (!grid_) return;
-    std::vector<std::uint32_t> cell = faulted_in_vector<std::uint32_t>(n);
-    for (std::size_t i = 0; i < n; ++i)
-      cell[i] = static_cast<std::uint32_t>(grid_->cell_index(store_.x[i]));
-    // Ties by index: the order of a stable sort, without its buffer of n indices.
-    std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-      return cell[a] < cell[b] || (cell[a] == cell[b] && a < b);
-    });
+    if (!grid_) fit_grid_to_particles();  // the first build: no grid yet
+    if (!grid_) return;                    // no local particle
+    // The grid's counting sort (stable: ties in index order), binned again at the list build.
+    grid_->bin(std::span(store_.x).first(n));
+    const std::span<const std::uint32_t> sorted = grid_->sorted();
+    std::copy(sorted.begin(), sorted.end(), order.begin());
   }
   store_.permute_locals(order);
 }

@@ -105,9 +105,13 @@ class Simulation {
   const PhaseClock& phase_clock() const { return clock_; }
 
   /// Steps between re-sorts of the locals in cell order (memory locality), at the first
-  /// neighbour-list build after that many steps. In reproducible mode, the steps between new
-  /// order keys (engine/canonical_order), each with a build and a re-sort.
-  static constexpr int kResortInterval = 100;
+  /// neighbour-list build after that many steps: LAMMPS' and LIGGGHTS' `atom_modify sort`
+  /// default. A bed's particles keep their neighbours for far longer (docs/performance.md,
+  /// eighteenth round).
+  static constexpr int kResortInterval = 1000;
+  /// In reproducible mode, the steps between new order keys (engine/canonical_order), each
+  /// with a build and a re-sort into the canonical order.
+  static constexpr int kRekeyInterval = 100;
 
  private:
   Simulation(const CaseConfig& config, ParticleStore locals, std::int64_t step, bool restarted,
