@@ -164,5 +164,30 @@ TEST(ReproducibleMode, TrajectoriesAreBitIdenticalOnAnyDecomposition) {
   }
 }
 
+// Mean distance between consecutive locals: small when neighbours are close in memory.
+double mean_step_between_locals_m(const ParticleStore& p) {
+  double sum = 0;
+  for (std::size_t i = 1; i < p.n_local(); ++i) sum += (p.x[i] - p.x[i - 1]).norm();
+  return p.n_local() > 1 ? sum / static_cast<double>(p.n_local() - 1) : 0;
+}
+
+// Default mode re-sorts the locals in cell order at the first list build, so that a run (or a
+// restart) given its particles in any order does not run on scattered memory until the next
+// re-sort, a thousand steps later.
+TEST(DefaultMode, SortsTheLocalsIntoCellOrderAtTheFirstBuild) {
+  CaseConfig c = read_case_file(GRAINFLOW_TEST_DATA "/mpi_cases/settling_bed.toml");
+  c.decomposition.reproducible = false;
+  std::vector<ParticleSpec> all = generate_particles(c);
+  std::shuffle(all.begin(), all.end(), std::mt19937_64(5));
+  Simulation sim(c, round_robin_share(all, MPI_COMM_WORLD), MPI_COMM_WORLD);
+  const double before_m = mean_step_between_locals_m(sim.particles());
+  sim.step();
+  const double after_m = mean_step_between_locals_m(sim.particles());
+  ASSERT_GT(sim.particles().n_local(), 100u);
+  // Shuffled, about 20 mm (a slab's size); in cell order about 4.5 mm (a row of 3.2 mm cells,
+  // then back to the next row's start).
+  EXPECT_LT(after_m, 0.4 * before_m) << "still in the shuffled order";
+}
+
 }  // namespace
 }  // namespace grainflow
