@@ -89,27 +89,20 @@ void require_rolling_slots(const NeighborList& list) {
 }
 }  // namespace
 
-ContactCounts ContactForces::compute_local(ParticleStore& p, NeighborList& list, double t_s,
-                                           double dt_s) const {
+ContactCounts ContactForces::compute(ParticleStore& p, NeighborList& list, double t_s,
+                                     double dt_s) const {
   add_gravity(p);
+  // The walls before the pairs: a particle's forces are summed in one order in every mode.
   ContactCounts counts;
-  const std::span<NeighborPair> pairs = list.pairs(ListPart::kLocalOnly);
   if (rolling_) {
     require_rolling_slots(list);
-    counts.particle_pairs = add_pair_forces<true>(p, list, pairs, dt_s);
     counts.wall = add_wall_forces<true>(p, list, t_s, dt_s);
+    counts.particle_pairs = add_pair_forces<true>(p, list, list.pairs(), dt_s);
   } else {
-    counts.particle_pairs = add_pair_forces<false>(p, list, pairs, dt_s);
     counts.wall = add_wall_forces<false>(p, list, t_s, dt_s);
+    counts.particle_pairs = add_pair_forces<false>(p, list, list.pairs(), dt_s);
   }
   return counts;
-}
-
-std::int64_t ContactForces::add_remaining_pairs(ParticleStore& p, NeighborList& list,
-                                                double dt_s) const {
-  const std::span<NeighborPair> pairs = list.pairs(ListPart::kRest);
-  return rolling_ ? add_pair_forces<true>(p, list, pairs, dt_s)
-                  : add_pair_forces<false>(p, list, pairs, dt_s);
 }
 
 void ContactForces::add_gravity(ParticleStore& p) const {

@@ -37,10 +37,9 @@ class ContactForces {
   ContactForces(HertzMindlin particle_law, HertzMindlin wall_law, Vec3 gravity,
                 const std::vector<PolygonWall>& walls);
 
-  /// Gravity, the pairs of ListPart::kLocalOnly and the walls: what reads no ghost.
-  ContactCounts compute_local(ParticleStore& p, NeighborList& list, double t_s, double dt_s) const;
-  /// The pairs of ListPart::kRest (those with a ghost; all of them in reproducible mode).
-  std::int64_t add_remaining_pairs(ParticleStore& p, NeighborList& list, double dt_s) const;
+  /// The locals' force and torque sums: gravity, the walls, then the list's pairs (those with a
+  /// ghost read its updated x, v, w).
+  ContactCounts compute(ParticleStore& p, NeighborList& list, double t_s, double dt_s) const;
 
  private:
   void add_gravity(ParticleStore& p) const;

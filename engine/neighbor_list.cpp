@@ -170,58 +170,46 @@ void NeighborList::for_each_pair_in_reach(const ParticleStore& p, const CellGrid
   const auto n_local = static_cast<std::uint32_t>(n_local_);
   grid.for_each_pair_in_reach(p.x, p.radius, filter, [&](std::uint32_t a, std::uint32_t b) {
     if (a >= n_local && b >= n_local) return;  // two ghosts: their owners see the pair
-    f(a, b, a < n_local && b < n_local);
+    f(a, b);
   });
 }
 
 void NeighborList::build_pairs(const ParticleStore& p, const CellGrid& grid, bool canonical) {
   ReachFilter filter(grid.origin(), skin_m_);
-  auto [local_only, with_ghosts] = pairs_at_last_build_;
-  if (local_only + with_ghosts == 0) {
+  std::size_t room = pairs_at_last_build_;
+  if (room == 0) {
     // The first build counts first: growing by doubling would hold up to three times the
     // list at once, the peak of a run's memory.
-    local_only = with_ghosts = 0;
-    for_each_pair_in_reach(p, grid, filter, [&](std::uint32_t, std::uint32_t, bool locals) {
-      ++(locals ? local_only : with_ghosts);
-    });
+    for_each_pair_in_reach(p, grid, filter, [&](std::uint32_t, std::uint32_t) { ++room; });
   } else {
     // A list changes by a few percent between builds; a sixteenth to spare (the spare is all
     // the pairs hold beyond their need).
-    local_only += local_only / 16 + 64;
-    with_ghosts += with_ghosts / 16 + 64;
+    room += room / 16 + 64;
   }
-  // One array, the pairs of two locals filled from the front and the pairs with a ghost from
-  // the back, so that no second array is made at every build.
-  std::size_t front = 0, back = 0;
+  std::size_t found = 0;
   // Returns how many pairs did not fit in `room`.
   const auto fill = [&](std::size_t room) {
     clear_with_room(pairs_, room);
     fault_in_at_once(pairs_.data(), room * sizeof(NeighborPair));
     pairs_.resize(room);
-    front = 0, back = room;
+    found = 0;
     std::size_t missed = 0;
-    for_each_pair_in_reach(p, grid, filter, [&](std::uint32_t a, std::uint32_t b, bool locals) {
-      if (front == back) {
+    for_each_pair_in_reach(p, grid, filter, [&](std::uint32_t a, std::uint32_t b) {
+      if (found == room) {
         ++missed;
         return;
       }
       const bool a_first = p.id[a] < p.id[b];
-      pairs_[locals ? front++ : --back] = {a_first ? a : b, a_first ? b : a, kNoSpring};
+      pairs_[found++] = {a_first ? a : b, a_first ? b : a, kNoSpring};
     });
     return missed;
   };
-  std::size_t room = local_only + with_ghosts;
   for (std::size_t missed = fill(room); missed > 0; missed = fill(room))
     room += missed + missed / 16 + 64;
   sample_memory_peak();  // the pairs made, the filter's points still held
   filter = ReachFilter(grid.origin(), skin_m_);
-  // The pairs with a ghost, in the order they were found, right after the pairs of two locals.
-  std::reverse(pairs_.begin() + static_cast<std::ptrdiff_t>(back), pairs_.end());
-  std::copy(pairs_.begin() + static_cast<std::ptrdiff_t>(back), pairs_.end(),
-            pairs_.begin() + static_cast<std::ptrdiff_t>(front));
-  pairs_.resize(front + (room - back));
-  pairs_at_last_build_ = {front, room - back};
-  local_only_pairs_ = canonical ? 0 : front;
+  pairs_.resize(found);
+  pairs_at_last_build_ = found;
   if (canonical) {
     // Below a huge page the sort's array is kept from build to build, as the pairs' storage is,
     // and the sorted pairs are copied back; above, the sorted array becomes the pairs' (of
@@ -386,7 +374,6 @@ void NeighborList::hand_history_back(ParticleStore& p) {
   // comes back as a few huge pages (LargePageAllocator), so it is freed once the springs have
   // moved: not held through migration and the ghost build, beside the histories.
   pairs_.clear();
-  local_only_pairs_ = 0;
   std::vector<std::int32_t> own_dest;
   const std::span<std::int32_t> dest = scratch_from_pairs(springs_.size() / width, own_dest);
   std::fill(dest.begin(), dest.end(), -1);

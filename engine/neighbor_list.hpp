@@ -39,10 +39,6 @@ using PairVector = std::vector<NeighborPair, LargePageAllocator<NeighborPair>>;
 /// particle's distance from its rounded build position errs by at most this times |x|.
 inline constexpr double kBuildPositionRounding = 0x1p-24;
 
-/// The two parts of the list: the pairs of two locals, which read no ghost, and the rest (in
-/// reproducible mode: every pair).
-enum class ListPart { kLocalOnly, kRest };
-
 /// Built from the cell grid at a build step (as LAMMPS' `neighbor SKIN bin` with
 /// `neigh_modify check yes`): pairs of a local with a local or a ghost whose centres are closer
 /// than r_i + r_j + skin, and per local the walls closer than r + skin/2. It stays valid while
@@ -62,10 +58,9 @@ class NeighborList {
 
   /// Builds the lists for the store's locals and ghosts (grid binned on all of them) and takes
   /// the store's history's springs as its slots (each pair gets its entry's), leaving the
-  /// history empty. The pairs
-  /// of two locals come first (ListPart::kLocalOnly). With `canonical`, all pairs are in
-  /// kRest, and each particle meets its partners in the canonical order of the store's order
-  /// keys and ids (engine/canonical_order), whatever the storage order (reproducible mode).
+  /// history empty. The pairs are in the order the cell grid meets them; with `canonical`,
+  /// each particle meets its partners in the canonical order of the store's order keys and ids
+  /// (engine/canonical_order), whatever the storage order (reproducible mode).
   void build(ParticleStore& p, CellGrid& grid, const WallIndex& wall_index,
              const std::vector<PolygonWall>& walls, double t_s, bool canonical);
   /// Writes the springs in use back into the histories of the locals that own them (the
@@ -103,10 +98,6 @@ class NeighborList {
 
   std::span<NeighborPair> pairs() { return pairs_; }
   std::span<const NeighborPair> pairs() const { return pairs_; }
-  std::span<NeighborPair> pairs(ListPart part) {
-    return part == ListPart::kLocalOnly ? pairs().first(local_only_pairs_)
-                                        : pairs().subspan(local_only_pairs_);
-  }
   /// The locals that have a wall candidate, in increasing order.
   std::span<const std::uint32_t> near_walls() const { return near_walls_; }
   /// Wall candidates of local i.
@@ -128,7 +119,7 @@ class NeighborList {
   std::int64_t builds() const { return builds_; }
 
  private:
-  /// Calls f(a, b, both_local) for every pair closer than r_a + r_b + skin, not both ghosts.
+  /// Calls f(a, b) for every pair closer than r_a + r_b + skin, not both ghosts.
   template <class F>
   void for_each_pair_in_reach(const ParticleStore& p, const CellGrid& grid, ReachFilter& filter,
                               F&& f) const;
@@ -167,7 +158,6 @@ class NeighborList {
   std::int64_t builds_ = 0;
   std::size_t n_local_ = 0;
   PairVector pairs_;
-  std::size_t local_only_pairs_ = 0;       // pairs_[0, local_only_pairs_) are ListPart::kLocalOnly
   std::vector<std::uint32_t> wall_begin_;  // n_local + 1 offsets into wall_candidates_
   std::vector<WallCandidate> wall_candidates_;
   std::vector<std::uint32_t> near_walls_;  // the locals with a wall candidate
@@ -181,9 +171,8 @@ class NeighborList {
   // Per local, how far it may move from its build position before it could touch a wall it has
   // no candidate for, m (rounded down, less its build position's rounding).
   std::vector<float> wall_margin_m_;
-  Vec3 shift_m_ = Vec3::Zero();  // the displacements are measured from it
-  // Pairs of two locals and pairs with a ghost at the last build, for sizing the next.
-  std::pair<std::size_t, std::size_t> pairs_at_last_build_{0, 0};
+  Vec3 shift_m_ = Vec3::Zero();          // the displacements are measured from it
+  std::size_t pairs_at_last_build_ = 0;  // for sizing the next
 };
 
 }  // namespace grainflow

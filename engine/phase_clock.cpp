@@ -9,9 +9,9 @@ namespace grainflow {
 
 std::string_view phase_name(Phase p) {
   constexpr std::array<std::string_view, kPhaseCount> kNames{
-      "predict",     "ghost_post", "check",       "reduce",     "rebalance",
-      "migrate",     "resort",     "ghost_build", "list_build", "build_agree",
-      "local_pairs", "ghost_wait", "ghost_pairs", "correct",    "observers"};
+      "predict",     "ghost_post", "check",   "reduce",      "rebalance",
+      "ghost_wait",  "migrate",    "resort",  "ghost_build", "list_build",
+      "build_agree", "forces",     "correct", "observers"};
   return kNames[static_cast<std::size_t>(p)];
 }
 

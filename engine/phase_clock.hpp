@@ -18,14 +18,13 @@ enum class Phase : std::size_t {
   kCheck,       ///< finite state, domain, largest displacement
   kReduce,      ///< the step's one reduction (failures, displacement, stop requests)
   kRebalance,   ///< the load balancer's collective check and plane moves
+  kGhostWait,   ///< taking the rest of the ghost update
   kMigrate,     ///< springs back to owners, ghosts dropped, particles to their owners
   kResort,      ///< locals sorted for locality
   kGhostBuild,  ///< the ghosts made anew
   kListBuild,   ///< the cell grid, the wall index and the neighbour list
   kBuildAgree,  ///< the build's failure check and memory sample (two reductions)
-  kLocalPairs,  ///< forces of the pairs and walls that read no ghost
-  kGhostWait,   ///< waiting for the ghost update
-  kGhostPairs,  ///< forces of the pairs with a ghost
+  kForces,      ///< gravity, walls and pairs
   kCorrect,     ///< the integrator's corrector
   kObservers,   ///< diagnostics, checkpoints, in-situ output
   kCount

@@ -231,11 +231,8 @@ double Simulation::peak_total_anonymous_bytes() {
 }
 
 void Simulation::evaluate_forces(double spring_dt_s) {
-  ContactCounts counts = forces_.compute_local(store_, list_, time_s_, spring_dt_s);
-  clock_.stamp(Phase::kLocalPairs);
-  counts.particle_pairs += forces_.add_remaining_pairs(store_, list_, spring_dt_s);
-  clock_.stamp(Phase::kGhostPairs);
-  last_contacts_ = counts;
+  last_contacts_ = forces_.compute(store_, list_, time_s_, spring_dt_s);
+  clock_.stamp(Phase::kForces);
 }
 
 void Simulation::notify_start() {
@@ -469,7 +466,7 @@ void Simulation::resort() {
               [&](std::size_t a, std::size_t b) { return canonically_before(store_, a, b); });
   } else {
     if (!grid_) fit_grid_to_particles();  // the first build: no grid yet
-    if (!grid_) return;                    // no local particle
+    if (!grid_) return;                   // no local particle
     // The grid's counting sort (stable: ties in index order), binned again at the list build.
     grid_->bin(std::span(store_.x).first(n));
     const std::span<const std::uint32_t> sorted = grid_->sorted();

@@ -135,7 +135,7 @@ TEST(NeighborList, CanonicalOrderFollowsTheOrderKeys) {
 }
 
 // A build is made into the room the last one left (a sixteenth to spare): one with far more
-// pairs, after the particles crowded together, must still list every pair, locals first.
+// pairs, after the particles crowded together, must still list every pair.
 TEST(NeighborList, ABuildWithFarMorePairsThanTheLastListsThemAll) {
   Fixture f;
   f.list.build(f.s, f.grid, f.index, f.walls, 0.0, false);
@@ -149,11 +149,6 @@ TEST(NeighborList, ABuildWithFarMorePairsThanTheLastListsThemAll) {
   EXPECT_EQ(listed.size(), f.list.pairs().size()) << "a pair listed twice";
   EXPECT_EQ(listed, brute_force(f.s, kSkin));
   EXPECT_GT(f.list.pairs().size(), before + before / 4) << "not crowded enough to prove anything";
-  const std::size_t n_local = f.s.n_local();
-  for (const NeighborPair& p : f.list.pairs(ListPart::kLocalOnly))
-    EXPECT_TRUE(p.i < n_local && p.j < n_local);
-  for (const NeighborPair& p : f.list.pairs(ListPart::kRest))
-    EXPECT_FALSE(p.i < n_local && p.j < n_local);
 }
 
 // A slab the hopper discharges into lists a few more pairs at every build: its pairs' storage,
@@ -177,28 +172,21 @@ TEST(NeighborList, AListGrowingALittleAtEveryBuildKeepsItsStorage) {
     EXPECT_EQ(storage_bytes[build], storage_bytes[2]) << "made anew at build " << build;
 }
 
-// The pairs of two locals come first, so that they can be evaluated while the ghosts are in
-// flight; in canonical order there is one part only.
-TEST(NeighborList, PutsThePairsOfTwoLocalsFirst) {
+// A pair of two ghosts is their owners' to evaluate: listed, it would be counted twice. A
+// local's pairs with ghosts are listed like its pairs with locals, in either mode.
+TEST(NeighborList, ListsNoPairOfTwoGhosts) {
   for (const bool canonical : {false, true}) {
     Fixture f;
     if (canonical) give_order_keys(f.s);
     f.list.build(f.s, f.grid, f.index, f.walls, 0.0, canonical);
     const std::size_t n_local = f.s.n_local();
-    const auto local = f.list.pairs(ListPart::kLocalOnly);
-    const auto rest = f.list.pairs(ListPart::kRest);
-    EXPECT_EQ(local.size() + rest.size(), f.list.pairs().size());
-    for (const NeighborPair& p : local) EXPECT_TRUE(p.i < n_local && p.j < n_local);
-    std::size_t two_locals_in_rest = 0;
-    for (const NeighborPair& p : rest) two_locals_in_rest += p.i < n_local && p.j < n_local;
-    if (canonical) {
-      EXPECT_TRUE(local.empty());
-      EXPECT_GT(two_locals_in_rest, 100u);
-    } else {
-      EXPECT_EQ(two_locals_in_rest, 0u);
-      EXPECT_GT(local.size(), 100u);
-      EXPECT_GT(rest.size(), 100u) << "no pairs with ghosts: the test proves nothing";
+    std::size_t two_locals = 0, with_a_ghost = 0;
+    for (const NeighborPair& p : f.list.pairs()) {
+      EXPECT_TRUE(p.i < n_local || p.j < n_local) << "two ghosts listed";
+      ++(p.i < n_local && p.j < n_local ? two_locals : with_a_ghost);
     }
+    EXPECT_GT(two_locals, 100u);
+    EXPECT_GT(with_a_ghost, 100u) << "no pairs with ghosts: the test proves nothing";
   }
 }
 

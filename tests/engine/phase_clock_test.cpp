@@ -22,14 +22,14 @@ TEST(PhaseClock, ChargesEachIntervalToThePhaseStampedAtItsEnd) {
   std::this_thread::sleep_for(std::chrono::milliseconds(20));
   clock.stamp(Phase::kListBuild);
   std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  clock.stamp(Phase::kLocalPairs);
+  clock.stamp(Phase::kForces);
   const auto& s = clock.seconds();
   EXPECT_GE(s[static_cast<std::size_t>(Phase::kListBuild)], 0.0199);
-  EXPECT_GE(s[static_cast<std::size_t>(Phase::kLocalPairs)], 0.0099);
+  EXPECT_GE(s[static_cast<std::size_t>(Phase::kForces)], 0.0099);
   double total = 0;
   for (double t : s) total += t;
   EXPECT_EQ(total, s[static_cast<std::size_t>(Phase::kListBuild)] +
-                       s[static_cast<std::size_t>(Phase::kLocalPairs)]);
+                       s[static_cast<std::size_t>(Phase::kForces)]);
   EXPECT_LT(total, 0.15) << "the time before the mark was charged";
 }
 
