@@ -10,7 +10,7 @@ namespace grainflow {
 
 /// Contacts evaluated together: eight doubles fill one AVX-512 register, four an AVX one (two
 /// SSE2 ones without AVX). Eight took 9 % off the pair loop on a core that splits each 512-bit
-/// operation into two 256-bit halves (docs/performance.md, fifteenth round).
+/// operation into two 256-bit halves (docs/performance_history_15_16.md, fifteenth round).
 #if defined(__AVX512F__)
 inline constexpr int kLanes = 8;
 #else
