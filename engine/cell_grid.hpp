@@ -37,10 +37,11 @@ class CellGrid {
   /// Calls f(a, b) once for every pair of points in the same or adjacent cells.
   template <class F>
   void for_each_candidate_pair(F&& f) const;
-  /// Calls f(a, b) for the candidate pairs, in the same order, whose centres are closer than
-  /// radius[a] + radius[b] + filter.extra_m() (in double precision; x and radius are the binned
-  /// points'). The filter, made for this grid's origin, rejects most candidates first in single
-  /// precision; it holds the points of a few rows of cells at a time.
+  /// Calls f(a, b, d2) for the candidate pairs, in the same order, whose centres are closer than
+  /// radius[a] + radius[b] + filter.extra_m(), d2 the squared distance of their centres, m^2
+  /// (in double precision; x and radius are the binned points'). The filter, made for this
+  /// grid's origin, rejects most candidates first in single precision; it holds the points of
+  /// a few rows of cells at a time.
   template <class F>
   void for_each_pair_in_reach(std::span<const Vec3> x, std::span<const double> radius,
                               ReachFilter& filter, F&& f) const;
@@ -179,7 +180,8 @@ void CellGrid::for_each_pair_in_reach_in_row(int iy, int iz, std::span<const Vec
       const auto in_reach = [&](std::uint32_t t) {
         const std::uint32_t b = point[t];
         const double reach = radius[a] + radius[b] + extra_m;
-        if ((x[a] - x[b]).squaredNorm() < reach * reach) f(a, b);
+        const double d2 = (x[a] - x[b]).squaredNorm();
+        if (d2 < reach * reach) f(a, b, d2);
       };
       filter.for_each_candidate(s, s + 1, c.own_row_end, in_reach);
       for (int r = 0; r < c.count; ++r)

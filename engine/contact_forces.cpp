@@ -97,10 +97,10 @@ ContactCounts ContactForces::compute(ParticleStore& p, NeighborList& list, doubl
   if (rolling_) {
     require_rolling_slots(list);
     counts.wall = add_wall_forces<true>(p, list, t_s, dt_s);
-    counts.particle_pairs = add_pair_forces<true>(p, list, list.pairs(), dt_s);
+    counts.particle_pairs = add_pair_forces<true>(p, list, list.active_pairs(), dt_s);
   } else {
     counts.wall = add_wall_forces<false>(p, list, t_s, dt_s);
-    counts.particle_pairs = add_pair_forces<false>(p, list, list.pairs(), dt_s);
+    counts.particle_pairs = add_pair_forces<false>(p, list, list.active_pairs(), dt_s);
   }
   return counts;
 }

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <numeric>
 #include <span>
 #include <stdexcept>
 #include <type_traits>
@@ -168,48 +169,79 @@ template <class F>
 void NeighborList::for_each_pair_in_reach(const ParticleStore& p, const CellGrid& grid,
                                           ReachFilter& filter, F&& f) const {
   const auto n_local = static_cast<std::uint32_t>(n_local_);
-  grid.for_each_pair_in_reach(p.x, p.radius, filter, [&](std::uint32_t a, std::uint32_t b) {
-    if (a >= n_local && b >= n_local) return;  // two ghosts: their owners see the pair
-    f(a, b);
-  });
+  grid.for_each_pair_in_reach(p.x, p.radius, filter,
+                              [&](std::uint32_t a, std::uint32_t b, double d2) {
+                                // two ghosts: their owners see the pair
+                                if (a >= n_local && b >= n_local) return;
+                                f(a, b, d2);
+                              });
 }
 
 void NeighborList::build_pairs(const ParticleStore& p, const CellGrid& grid, bool canonical) {
   ReachFilter filter(grid.origin(), skin_m_);
-  std::size_t room = pairs_at_last_build_;
-  if (room == 0) {
+  // A pair's gap tier: the number of tier gaps, below the last tier, that its spheres' gap
+  // spans, measured as the reach test measures (d2 against a squared reach). Branch-free: the
+  // tiers are nearly even. In canonical order every pair is in the first tier.
+  const int tiers = canonical ? 1 : kGapTiers;
+  const auto tier_of = [&](std::uint32_t a, std::uint32_t b, double d2) {
+    const double r_sum = p.radius[a] + p.radius[b];
+    int t = 0;
+    for (int k = 1; k < tiers; ++k) {
+      const double reach = r_sum + k * tier_gap_m_;
+      t += d2 >= reach * reach;
+    }
+    return t;
+  };
+  std::array<std::size_t, kGapTiers> room = pairs_at_last_build_;
+  if (std::accumulate(room.begin(), room.end(), std::size_t{0}) == 0) {
     // The first build counts first: growing by doubling would hold up to three times the
     // list at once, the peak of a run's memory.
-    for_each_pair_in_reach(p, grid, filter, [&](std::uint32_t, std::uint32_t) { ++room; });
+    for_each_pair_in_reach(p, grid, filter, [&](std::uint32_t a, std::uint32_t b, double d2) {
+      ++room[static_cast<std::size_t>(tier_of(a, b, d2))];
+    });
   } else {
     // A list changes by a few percent between builds; a sixteenth to spare (the spare is all
     // the pairs hold beyond their need).
-    room += room / 16 + 64;
+    for (std::size_t& r : room) r += r / 16 + 64;
   }
-  std::size_t found = 0;
-  // Returns how many pairs did not fit in `room`.
-  const auto fill = [&](std::size_t room) {
-    clear_with_room(pairs_, room);
-    fault_in_at_once(pairs_.data(), room * sizeof(NeighborPair));
-    pairs_.resize(room);
-    found = 0;
-    std::size_t missed = 0;
-    for_each_pair_in_reach(p, grid, filter, [&](std::uint32_t a, std::uint32_t b) {
-      if (found == room) {
-        ++missed;
+  // Each tier is filled into its own region, in the order the grid meets its pairs.
+  std::array<std::size_t, kGapTiers + 1> region{};
+  std::array<std::size_t, kGapTiers> end{}, missed{};
+  const auto fill = [&] {
+    for (int k = 0; k < kGapTiers; ++k) region[k + 1] = region[k] + room[k];
+    clear_with_room(pairs_, region[kGapTiers]);
+    fault_in_at_once(pairs_.data(), region[kGapTiers] * sizeof(NeighborPair));
+    pairs_.resize(region[kGapTiers]);
+    std::copy(region.begin(), region.end() - 1, end.begin());
+    missed.fill(0);
+    for_each_pair_in_reach(p, grid, filter, [&](std::uint32_t a, std::uint32_t b, double d2) {
+      const auto t = static_cast<std::size_t>(tier_of(a, b, d2));
+      if (end[t] == region[t + 1]) {
+        ++missed[t];
         return;
       }
       const bool a_first = p.id[a] < p.id[b];
-      pairs_[found++] = {a_first ? a : b, a_first ? b : a, kNoSpring};
+      pairs_[end[t]++] = {a_first ? a : b, a_first ? b : a, kNoSpring};
     });
-    return missed;
+    return std::accumulate(missed.begin(), missed.end(), std::size_t{0}) > 0;
   };
-  for (std::size_t missed = fill(room); missed > 0; missed = fill(room))
-    room += missed + missed / 16 + 64;
+  while (fill())
+    for (int k = 0; k < kGapTiers; ++k)
+      room[k] += missed[k] + missed[k] / 16 + (missed[k] ? 64 : 0);
   sample_memory_peak();  // the pairs made, the filter's points still held
   filter = ReachFilter(grid.origin(), skin_m_);
+  // The tiers one after the other, each still in the grid's order.
+  std::size_t found = 0;
+  for (int k = 0; k < kGapTiers; ++k) {
+    const auto first = pairs_.begin() + static_cast<std::ptrdiff_t>(region[k]);
+    if (region[k] != found)  // found < region[k]: a copy down
+      std::copy(first, pairs_.begin() + static_cast<std::ptrdiff_t>(end[k]),
+                pairs_.begin() + static_cast<std::ptrdiff_t>(found));
+    pairs_at_last_build_[k] = end[k] - region[k];
+    found += pairs_at_last_build_[k];
+    tier_end_[k] = found;
+  }
   pairs_.resize(found);
-  pairs_at_last_build_ = found;
   if (canonical) {
     // Below a huge page the sort's array is kept from build to build, as the pairs' storage is,
     // and the sorted pairs are copied back; above, the sorted array becomes the pairs' (of
@@ -225,6 +257,10 @@ void NeighborList::build_pairs(const ParticleStore& p, const CellGrid& grid, boo
   trim(pairs_);
   for (NeighborPair& pair : pairs_)
     pair.slot = slot_of(p.history, pair.i, particle_key(p.id[pair.j]));
+  active_tiers_ = 1;
+  // A pair of a later tier cannot have touched a step ago; if one did, all are evaluated.
+  for (std::size_t k = tier_end_[0]; k < pairs_.size(); ++k)
+    if (pairs_[k].slot != kNoSpring) active_tiers_ = kGapTiers;
 }
 
 void NeighborList::order_slots_as_list(std::vector<PartnerKey>& scratch) {
@@ -374,6 +410,7 @@ void NeighborList::hand_history_back(ParticleStore& p) {
   // comes back as a few huge pages (LargePageAllocator), so it is freed once the springs have
   // moved: not held through migration and the ghost build, beside the histories.
   pairs_.clear();
+  tier_end_.fill(0);
   std::vector<std::int32_t> own_dest;
   const std::span<std::int32_t> dest = scratch_from_pairs(springs_.size() / width, own_dest);
   std::fill(dest.begin(), dest.end(), -1);
@@ -443,6 +480,16 @@ bool NeighborList::outdated(const Displacements& all_ranks, double rounding_m) c
   const double half_skin = 0.5 * skin_m_ - rounding_m;
   return half_skin <= 0 || all_ranks.wall_excess_m2 > 0 ||
          !(all_ranks.spread2_m2 <= half_skin * half_skin);
+}
+
+void NeighborList::activate_tiers_if_due(const Displacements& all_ranks, double rounding_m) {
+  // A pair of tier k had a gap of k tier_gap_m_ or more at the build; its spheres have come
+  // closer by at most |d_i - d_j| <= |d_i - shift| + |d_j - shift| (outdated's argument).
+  while (active_tiers_ < kGapTiers) {
+    const double half_gap = 0.5 * active_tiers_ * tier_gap_m_ - rounding_m;
+    if (half_gap > 0 && all_ranks.spread2_m2 < half_gap * half_gap) return;
+    ++active_tiers_;
+  }
 }
 
 void NeighborList::follow(const Displacements& all_ranks) {

@@ -1,6 +1,7 @@
 #pragma once
 // Verlet neighbour list with a skin: the particle pairs and particle–wall pairs that may touch
 // before the next build, each with the slot of its tangential spring.
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <span>
@@ -46,14 +47,17 @@ inline constexpr double kBuildPositionRounding = 0x1p-24;
 /// it has no candidate for; at least skin/2). LAMMPS asks that no particle move more than
 /// skin/2; here the displacements are measured from a shift common to all, their centre, so
 /// that a stream falling through a resting bed does not rebuild the list twice as often as
-/// it must (docs/performance.md, seventeenth round). Between builds the tangential
+/// it must (docs/performance.md, seventeenth round). Not every listed pair is tested every
+/// step: the pairs are kept in gap tiers (kGapTiers), and a tier is evaluated from the first
+/// step its pairs might touch, by the same argument, so that the pairs a skin apart are not
+/// tested from the build on (docs/performance.md, nineteenth round). Between builds the tangential
 /// springs live in its slots: build() takes them from the owners' histories and
 /// store_history() puts them back. A slot holds history_width Vec3s (the tangential spring,
 /// then the rolling spring if the case has one), as the histories' entries do.
 class NeighborList {
  public:
   explicit NeighborList(double skin_m, int history_width = 1)
-      : skin_m_(skin_m), width_(history_width) {}
+      : skin_m_(skin_m), tier_gap_m_(skin_m / kGapTiers), width_(history_width) {}
 
   /// Builds the lists for the store's locals and ghosts (grid binned on all of them) and takes
   /// the store's history's springs as its slots (each pair gets its entry's), leaving the
@@ -86,6 +90,9 @@ class NeighborList {
   /// Moves the shift the displacements are measured from to the centre of the merged ones, for
   /// the next step's measure (every rank alike); the build makes it zero.
   void follow(const Displacements& all_ranks);
+  /// Adds the pairs of the next gap tiers to the active ones once, given every rank's
+  /// displacements merged, they might touch.
+  void activate_tiers_if_due(const Displacements& all_ranks, double rounding_m);
   double skin_m() const { return skin_m_; }
   /// The reach a wall index for this list should have (WallIndex): a skin beyond the
   /// candidates' r + skin/2, so that a local far from the walls may move a skin and a half
@@ -95,6 +102,14 @@ class NeighborList {
     return max_radius_m + 1.5 * skin_m;
   }
 
+  /// Gap tiers: a pair whose spheres' gap at the build was k skin / kGapTiers or more is in tier
+  /// k (the last tier takes the rest); the pairs are stored tier after tier.
+  static constexpr int kGapTiers = 16;
+  /// The pairs the force loop evaluates: the first tier, and each later one from the first step
+  /// its pairs might touch (activate_tiers_if_due).
+  std::span<NeighborPair> active_pairs() {
+    return std::span(pairs_).first(tier_end_[static_cast<std::size_t>(active_tiers_ - 1)]);
+  }
   std::span<NeighborPair> pairs() { return pairs_; }
   std::span<const NeighborPair> pairs() const { return pairs_; }
   /// The locals that have a wall candidate, in increasing order.
@@ -152,11 +167,14 @@ class NeighborList {
   void order_slots_as_list(std::vector<PartnerKey>& scratch);
 
   double skin_m_;
+  double tier_gap_m_;  // the gap tiers' width, m
   int width_;
   bool built_ = false;
   std::int64_t builds_ = 0;
   std::size_t n_local_ = 0;
   PairVector pairs_;
+  std::array<std::size_t, kGapTiers> tier_end_{};  // tier k ends at pairs_[tier_end_[k]]
+  int active_tiers_ = 1;
   std::vector<std::uint32_t> wall_begin_;  // n_local + 1 offsets into wall_candidates_
   std::vector<WallCandidate> wall_candidates_;
   std::vector<std::uint32_t> near_walls_;  // the locals with a wall candidate
@@ -170,8 +188,8 @@ class NeighborList {
   // Per local, how far it may move from its build position before it could touch a wall it has
   // no candidate for, m (rounded down, less its build position's rounding).
   std::vector<float> wall_margin_m_;
-  Vec3 shift_m_ = Vec3::Zero();          // the displacements are measured from it
-  std::size_t pairs_at_last_build_ = 0;  // for sizing the next
+  Vec3 shift_m_ = Vec3::Zero();  // the displacements are measured from it
+  std::array<std::size_t, kGapTiers> pairs_at_last_build_{};  // by tier, for sizing the next
 };
 
 }  // namespace grainflow

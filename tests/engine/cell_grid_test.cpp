@@ -107,7 +107,7 @@ void expect_pairs_in_reach_are_the_exact_ones(const CellGrid& grid, const Packin
     if ((p.x[a] - p.x[b]).squaredNorm() < reach * reach) exact.push_back(ordered(a, b));
   });
   ReachFilter filter(grid.origin(), extra_m);
-  grid.for_each_pair_in_reach(p.x, p.r, filter, [&](std::uint32_t a, std::uint32_t b) {
+  grid.for_each_pair_in_reach(p.x, p.r, filter, [&](std::uint32_t a, std::uint32_t b, double) {
     filtered.push_back(ordered(a, b));
   });
   EXPECT_EQ(filtered.size(), exact.size());
@@ -334,7 +334,8 @@ TEST(PairsInReach, FarFromTheGridsOriginWhereFloatsAreCoarse) {
   expect_pairs_in_reach_are_the_exact_ones(grid, p, skin_m);
   std::size_t in_reach = 0;
   ReachFilter filter(grid.origin(), skin_m);
-  grid.for_each_pair_in_reach(p.x, p.r, filter, [&](std::uint32_t, std::uint32_t) { ++in_reach; });
+  grid.for_each_pair_in_reach(p.x, p.r, filter,
+                              [&](std::uint32_t, std::uint32_t, double) { ++in_reach; });
   EXPECT_GE(in_reach, 150u) << "the pairs placed just inside their reach";
 }
 

@@ -1,8 +1,9 @@
 // The Verlet list against brute force: every pair within r_i + r_j + skin with at least one
 // local is listed once, in canonical orientation; while the list is not outdated (moves of less
 // than half the skin from a common shift, and within each particle's wall margin) every
-// touching pair and wall is still listed; the canonical order; springs survive a build and a
-// store_history unchanged; wall candidates are the walls within r + skin/2.
+// touching pair and wall is still listed, and each pair evaluated (its gap tier active); the
+// canonical order; springs survive a build and a store_history unchanged; wall candidates are
+// the walls within r + skin/2.
 #include "engine/neighbor_list.hpp"
 
 #include <gtest/gtest.h>
@@ -201,8 +202,9 @@ TEST(NeighborList, KeepsEveryTouchingPairWhileMovesStayBelowHalfTheSkin) {
     f.s.x[i] += 0.4999 * kSkin * dir;  // ghosts too: their owners move them alike
   }
   EXPECT_FALSE(f.list.outdated(f.list.displacements(f.s), 0.0));
+  f.list.activate_tiers_if_due(f.list.displacements(f.s), 0.0);
   std::set<std::pair<std::uint64_t, std::uint64_t>> listed;
-  for (const NeighborPair& p : f.list.pairs()) listed.insert({f.s.id[p.i], f.s.id[p.j]});
+  for (const NeighborPair& p : f.list.active_pairs()) listed.insert({f.s.id[p.i], f.s.id[p.j]});
   const auto touching = brute_force(f.s, 0.0);
   EXPECT_GT(touching.size(), 100u);
   for (const auto& pair : touching) EXPECT_TRUE(listed.contains(pair));
@@ -221,10 +223,14 @@ std::vector<PolygonWall> floor_and_side(double z, double x_side) {
               std::nullopt)};
 }
 
-// One step of a run on one rank: its displacements are all ranks', the shift follows them.
+// One step of a run on one rank (its displacements are all ranks'): the shift as the last step
+// left it, then whether the list is outdated, and if not the gap tiers that might now touch.
 bool outdated_after_follow(NeighborList& list, const ParticleStore& s) {
   list.follow(list.displacements(s));
-  return list.outdated(list.displacements(s), 0.0);
+  const Displacements moved = list.displacements(s);
+  if (list.outdated(moved, 0.0)) return true;
+  list.activate_tiers_if_due(moved, 0.0);
+  return false;
 }
 
 TEST(NeighborList, ACommonDriftOutdatesTheListOnlyPastTheWallMargin) {
@@ -246,11 +252,12 @@ TEST(NeighborList, ACommonDriftOutdatesTheListOnlyPastTheWallMargin) {
   EXPECT_TRUE(outdated_after_follow(f.list, f.s));
 }
 
-// Whether every touching pair is listed and every touching wall is a candidate.
+// Whether every touching pair is listed and evaluated (active) and every touching wall is a
+// candidate.
 void expect_every_contact_listed(const ParticleStore& s, NeighborList& list,
                                  const std::vector<PolygonWall>& walls) {
   std::set<std::pair<std::uint64_t, std::uint64_t>> listed;
-  for (const NeighborPair& p : list.pairs()) listed.insert({s.id[p.i], s.id[p.j]});
+  for (const NeighborPair& p : list.active_pairs()) listed.insert({s.id[p.i], s.id[p.j]});
   for (const auto& pair : brute_force(s, 0.0)) EXPECT_TRUE(listed.contains(pair));
   for (std::size_t i = 0; i < s.n_local(); ++i)
     for (std::uint32_t k = 0; k < walls.size(); ++k) {
@@ -301,6 +308,39 @@ TEST(NeighborList, ListsEveryContactWhileNotOutdated) {
   EXPECT_GT(valid_near_walls, 3);
   EXPECT_GT(valid_beyond_half_skin, 3);
   EXPECT_GT(valid, 10);
+}
+
+// At the build only the first gap tier is evaluated: exactly the pairs whose gap is under a
+// tier's width. Particles that close in step by step bring the later tiers in, each before any
+// of its pairs touches, and all of them before the list is outdated.
+TEST(NeighborList, EvaluatesEachGapTierFromTheFirstStepItsPairsMightTouch) {
+  Fixture f;
+  f.list.build(f.s, f.grid, f.index, f.walls, 0.0, false);
+  const double tier_m = kSkin / NeighborList::kGapTiers;
+  std::set<std::pair<std::uint64_t, std::uint64_t>> active;
+  for (const NeighborPair& p : f.list.active_pairs()) active.insert({f.s.id[p.i], f.s.id[p.j]});
+  EXPECT_EQ(active, brute_force(f.s, tier_m));
+  EXPECT_LT(f.list.active_pairs().size(), f.list.pairs().size() * 3 / 4)
+      << "the tiers save nothing";
+  // Locals and ghosts move towards or away from the box's centre plane x = 15 mm in small
+  // steps, so that pairs across it close in at twice the speed of either sphere.
+  const std::vector<Vec3> x0 = f.s.x;
+  const double step_m = 0.02 * kSkin;
+  std::size_t last_active = f.list.active_pairs().size();
+  int grew = 0;
+  for (int k = 1;; ++k) {
+    for (std::size_t i = 0; i < f.s.size(); ++i)
+      f.s.x[i].x() = x0[i].x() + (x0[i].x() < 0.015 ? k : -k) * step_m;
+    if (outdated_after_follow(f.list, f.s)) {
+      EXPECT_EQ(f.list.active_pairs().size(), f.list.pairs().size())
+          << "outdated at step " << k << " before every tier was evaluated";
+      break;
+    }
+    expect_every_contact_listed(f.s, f.list, f.walls);
+    grew += f.list.active_pairs().size() > last_active;
+    last_active = f.list.active_pairs().size();
+  }
+  EXPECT_GT(grew, NeighborList::kGapTiers / 2);
 }
 
 TEST(NeighborList, SpringsGoIntoSlotsAndBackToTheirOwnersUnchanged) {
