@@ -110,8 +110,9 @@ class Simulation {
   /// eighteenth round).
   static constexpr int kResortInterval = 1000;
   /// In reproducible mode, the steps between new order keys (engine/canonical_order), each
-  /// with a build and a re-sort into the canonical order.
-  static constexpr int kRekeyInterval = 100;
+  /// with a build and a re-sort into the canonical order: as long as the default mode's
+  /// re-sort, for the same reason (docs/performance.md, nineteenth round).
+  static constexpr int kRekeyInterval = kResortInterval;
 
  private:
   Simulation(const CaseConfig& config, ParticleStore locals, std::int64_t step, bool restarted,
