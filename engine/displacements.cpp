@@ -47,7 +47,7 @@ Displacements measure_displacements_one_by_one(std::span<const Vec3> x,
 // Eight points at a time: their positions and build positions loaded as flat arrays (three
 // packs of eight doubles, three of eight floats), the displacements' components taken apart by
 // permutes. The step's check runs over every local every step; one point at a time it cost
-// about as much as the rest of the check (docs/performance.md, seventeenth round).
+// about as much as the rest of the check (docs/performance_history_17.md).
 Displacements measure_displacements(std::span<const Vec3> x,
                                     std::span<const Eigen::Vector3f> x_at_build,
                                     std::span<const float> wall_margin_m, const Vec3& shift_m) {

@@ -47,7 +47,7 @@ inline constexpr double kBuildPositionRounding = 0x1p-24;
 /// it has no candidate for; at least skin/2). LAMMPS asks that no particle move more than
 /// skin/2; here the displacements are measured from a shift common to all, their centre, so
 /// that a stream falling through a resting bed does not rebuild the list twice as often as
-/// it must (docs/performance.md, seventeenth round). Not every listed pair is tested every
+/// it must (docs/performance_history_17.md). Not every listed pair is tested every
 /// step: the pairs are kept in gap tiers (kGapTiers), and a tier is evaluated from the first
 /// step its pairs might touch, by the same argument, so that the pairs a skin apart are not
 /// tested from the build on (docs/performance.md, nineteenth round). Between builds the tangential

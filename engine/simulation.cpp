@@ -345,7 +345,7 @@ void Simulation::step() {
   // The update has mostly arrived in the reduction; taken whole now, it makes the reduction
   // the step's one meeting. Waited for after the pairs of two locals instead, it made two: a
   // rank with more particles and fewer contacts waited at one, the other rank at the other
-  // (docs/performance.md, seventeenth round). Superseded by the new ghosts at a build.
+  // (docs/performance_history_17.md). Superseded by the new ghosts at a build.
   start = wall_time_s();
   exchange_.finish_ghost_update(store_);
   comm_s += wall_time_s() - start;
