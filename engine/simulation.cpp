@@ -293,8 +293,9 @@ bool Simulation::rebuild_due(const Displacements& moved, bool rekey) {
   // each off by at most kBuildPositionRounding |x|, and |x| is bounded by the domain's corners.
   const double largest_x_m =
       config_.domain_min.cwiseAbs().cwiseMax(config_.domain_max.cwiseAbs()).norm();
-  const bool building = rekey || list_.outdated(moved, kBuildPositionRounding * largest_x_m);
-  if (!building) list_.activate_tiers_if_due(moved, kBuildPositionRounding * largest_x_m);
+  const double rounding_m = kBuildPositionRounding * largest_x_m;
+  const bool building = rekey || list_.outdated(moved, rounding_m);
+  if (!building) list_.activate_tiers_if_due(moved, rounding_m);
   list_.follow(moved);  // a build makes the shift zero again
   // Moved planes need migration and new ghosts; balancing is collective, at the same steps.
   // It waits for a build that is due anyway, so that a move costs no build of its own.
