@@ -255,12 +255,13 @@ void NeighborList::build_pairs(const ParticleStore& p, const CellGrid& grid, boo
     }
   }
   trim(pairs_);
-  for (NeighborPair& pair : pairs_)
-    pair.slot = slot_of(p.history, pair.i, particle_key(p.id[pair.j]));
   active_tiers_ = 1;
-  // A pair of a later tier cannot have touched a step ago; if one did, all are evaluated.
-  for (std::size_t k = tier_end_[0]; k < pairs_.size(); ++k)
-    if (pairs_[k].slot != kNoSpring) active_tiers_ = kGapTiers;
+  for (std::size_t k = 0; k < pairs_.size(); ++k) {
+    NeighborPair& pair = pairs_[k];
+    pair.slot = slot_of(p.history, pair.i, particle_key(p.id[pair.j]));
+    // A pair of a later tier cannot have touched a step ago; if one did, all are evaluated.
+    if (pair.slot != kNoSpring && k >= tier_end_[0]) active_tiers_ = kGapTiers;
+  }
 }
 
 void NeighborList::order_slots_as_list(std::vector<PartnerKey>& scratch) {
