@@ -106,12 +106,18 @@ ContactCounts ContactForces::compute(ParticleStore& p, NeighborList& list, doubl
 }
 
 void ContactForces::add_gravity(ParticleStore& p) const {
-  std::vector<Vec3>& force = p.force_sums();
-  std::vector<Vec3>& torque = p.torque_sums();
-  for (std::size_t i = 0; i < p.n_local(); ++i) {
-    force[i] = p.mass_kg(i) * gravity_;
+  // Raw pointers, held in registers: through the vectors, each store would make the compiler
+  // load their data pointers again.
+  Vec3 *const force = p.force_sums().data(), *const torque = p.torque_sums().data();
+  std::int32_t* const contacts = p.contacts.data();
+  const double* const radius = p.radius.data();
+  const double mass_per_cubed_radius = p.mass_per_cubed_radius();
+  const Vec3 g = gravity_;
+  const std::size_t n = p.n_local();
+  for (std::size_t i = 0; i < n; ++i) {
+    force[i] = sphere_mass_kg(mass_per_cubed_radius, radius[i]) * g;
     torque[i].setZero();
-    p.contacts[i] = 0;
+    contacts[i] = 0;
   }
 }
 

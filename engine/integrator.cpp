@@ -28,6 +28,24 @@ void gear_correct(Vec3* d0, Vec3& d1, Vec3& d2, Vec3& d3, Vec3& d4, Vec3& d5, co
   d4 += (kC4 * 12 / (h * h)) * delta;
   d5 += (kC5 * 60 / (h * h * h)) * delta;
 }
+
+// The store's arrays as raw pointers, held in registers: through the vectors, each store would
+// make the compiler load their data pointers again.
+struct GearArrays {
+  explicit GearArrays(ParticleStore& p)
+      : x(p.x.data()),
+        v(p.v.data()),
+        a(p.a.data()),
+        x3(p.x3.data()),
+        x4(p.x4.data()),
+        x5(p.x5.data()),
+        w(p.w.data()),
+        dw(p.dw.data()),
+        w3(p.w3.data()),
+        w4(p.w4.data()),
+        w5(p.w5.data()) {}
+  Vec3 *x, *v, *a, *x3, *x4, *x5, *w, *dw, *w3, *w4, *w5;
+};
 }  // namespace
 
 void Integrator::initialise(ParticleStore& p) const {
@@ -38,41 +56,57 @@ void Integrator::initialise(ParticleStore& p) const {
 }
 
 void Gear5::predict(ParticleStore& p, double dt_s) const {
-  for (std::size_t i = 0; i < p.n_local(); ++i) {
-    gear_predict(&p.x[i], p.v[i], p.a[i], p.x3[i], p.x4[i], p.x5[i], dt_s);
-    gear_predict(nullptr, p.w[i], p.dw[i], p.w3[i], p.w4[i], p.w5[i], dt_s);
+  const GearArrays g(p);
+  const std::size_t n = p.n_local();
+  for (std::size_t i = 0; i < n; ++i) {
+    gear_predict(&g.x[i], g.v[i], g.a[i], g.x3[i], g.x4[i], g.x5[i], dt_s);
+    gear_predict(nullptr, g.w[i], g.dw[i], g.w3[i], g.w4[i], g.w5[i], dt_s);
   }
 }
 
 void Gear5::correct(ParticleStore& p, double dt_s) const {
-  for (std::size_t i = 0; i < p.n_local(); ++i) {
-    gear_correct(&p.x[i], p.v[i], p.a[i], p.x3[i], p.x4[i], p.x5[i], p.force[i] / p.mass_kg(i), c0_,
-                 dt_s);
-    gear_correct(nullptr, p.w[i], p.dw[i], p.w3[i], p.w4[i], p.w5[i],
-                 p.torque[i] / p.inertia_kg_m2(i), c0_, dt_s);
+  const GearArrays g(p);
+  const Vec3 *const force = p.force.data(), *const torque = p.torque.data();
+  const double* const radius = p.radius.data();
+  const double mass_per_cubed_radius = p.mass_per_cubed_radius();
+  const std::size_t n = p.n_local();
+  for (std::size_t i = 0; i < n; ++i) {
+    const double r = radius[i], mass_kg = sphere_mass_kg(mass_per_cubed_radius, r);
+    gear_correct(&g.x[i], g.v[i], g.a[i], g.x3[i], g.x4[i], g.x5[i], force[i] / mass_kg, c0_, dt_s);
+    gear_correct(nullptr, g.w[i], g.dw[i], g.w3[i], g.w4[i], g.w5[i],
+                 torque[i] / sphere_inertia_kg_m2(mass_kg, r), c0_, dt_s);
   }
 }
 
 void VelocityVerlet::predict(ParticleStore& p, double dt_s) const {
   const double half_dt = 0.5 * dt_s;
-  for (std::size_t i = 0; i < p.n_local(); ++i) {
-    p.v[i] += half_dt * p.a[i];
-    p.x[i] += dt_s * p.v[i];
-    p.w[i] += half_dt * p.dw[i];
+  // Raw pointers, held in registers: through the vectors, each store would make the compiler
+  // load their data pointers again.
+  Vec3 *const x = p.x.data(), *const v = p.v.data(), *const w = p.w.data();
+  const Vec3 *const a = p.a.data(), *const dw = p.dw.data();
+  const std::size_t n = p.n_local();
+  for (std::size_t i = 0; i < n; ++i) {
+    v[i] += half_dt * a[i];
+    x[i] += dt_s * v[i];
+    w[i] += half_dt * dw[i];
   }
 }
 
 void VelocityVerlet::correct(ParticleStore& p, double dt_s) const {
   const double half_dt = 0.5 * dt_s;
   // The sums are a and dw themselves when the store keeps no Gear arrays: turned in place.
-  const std::vector<Vec3>& force = p.force_sums();
-  const std::vector<Vec3>& torque = p.torque_sums();
-  for (std::size_t i = 0; i < p.n_local(); ++i) {
+  const Vec3 *const force = p.force_sums().data(), *const torque = p.torque_sums().data();
+  Vec3 *const a = p.a.data(), *const v = p.v.data(), *const dw = p.dw.data(), *const w = p.w.data();
+  const double* const radius = p.radius.data();
+  const double mass_per_cubed_radius = p.mass_per_cubed_radius();
+  const std::size_t n = p.n_local();
+  for (std::size_t i = 0; i < n; ++i) {
     // One division a quantity, not one a component.
-    p.a[i] = force[i] * (1.0 / p.mass_kg(i));
-    p.v[i] += half_dt * p.a[i];
-    p.dw[i] = torque[i] * (1.0 / p.inertia_kg_m2(i));
-    p.w[i] += half_dt * p.dw[i];
+    const double r = radius[i], mass_kg = sphere_mass_kg(mass_per_cubed_radius, r);
+    a[i] = force[i] * (1.0 / mass_kg);
+    v[i] += half_dt * a[i];
+    dw[i] = torque[i] * (1.0 / sphere_inertia_kg_m2(mass_kg, r));
+    w[i] += half_dt * dw[i];
   }
 }
 

@@ -30,6 +30,11 @@ inline double sphere_mass_kg(double mass_per_cubed_radius, double r_m) {
   return mass_per_cubed_radius * r_m * r_m * r_m;
 }
 
+/// Moment of inertia of a solid sphere of mass m_kg and radius r_m, kg m^2: 2/5 m r^2.
+inline double sphere_inertia_kg_m2(double m_kg, double r_m) {
+  return 0.4 * m_kg * r_m * r_m;
+}
+
 /// Per-particle arrays. Positions carry their time derivatives up to the 5th (Gear's
 /// six-value form, unscaled); angular velocity carries its derivatives up to the 4th.
 /// Indices [0, n_local) are owned, [n_local, size()) are ghosts copied from neighbours. Only
@@ -74,10 +79,7 @@ class ParticleStore {
   /// Mass of particle i, kg.
   double mass_kg(std::size_t i) const { return sphere_mass_kg(mass_per_cubed_radius_, radius[i]); }
   /// Moment of inertia of particle i, kg m^2: a solid sphere's 2/5 m r^2.
-  double inertia_kg_m2(std::size_t i) const {
-    const double r = radius[i];
-    return 0.4 * mass_kg(i) * r * r;
-  }
+  double inertia_kg_m2(std::size_t i) const { return sphere_inertia_kg_m2(mass_kg(i), radius[i]); }
 
   std::size_t size() const { return id.size(); }
   std::size_t n_local() const { return n_local_; }
