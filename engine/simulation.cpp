@@ -15,6 +15,7 @@
 #include "engine/grid_region.hpp"
 #include "engine/material.hpp"
 #include "engine/memory_usage.hpp"
+#include "engine/state_check.hpp"
 #include "engine/stop_request.hpp"
 
 namespace grainflow {
@@ -426,18 +427,12 @@ std::string Simulation::step_context() const {
 
 std::string Simulation::check_state(Displacements& moved) const {
   moved = list_.displacements(store_);
-  // The fast pass: a sum of the nine components is finite only if each is (NaN and infinity
-  // propagate); only when it or the domain test fails is the particle looked at closely.
+  // The fast pass (engine/state_check); only when it fails is each particle looked at closely.
   const std::size_t n = store_.n_local();
   const Vec3 lo = config_.domain_min, hi = config_.domain_max;
-  bool all_good = true;
-  for (std::size_t i = 0; i < n; ++i) {
-    const Vec3& x = store_.x[i];
-    const double sum = x.sum() + store_.v[i].sum() + store_.w[i].sum();
-    all_good &= std::isfinite(sum) & (x.x() >= lo.x()) & (x.y() >= lo.y()) & (x.z() >= lo.z()) &
-                (x.x() <= hi.x()) & (x.y() <= hi.y()) & (x.z() <= hi.z());
-  }
-  if (all_good) return {};
+  if (all_finite_and_inside(std::span(store_.x).first(n), std::span(store_.v).first(n),
+                            std::span(store_.w).first(n), lo, hi))
+    return {};
   for (std::size_t i = 0; i < n; ++i) {
     const bool finite =
         store_.x[i].allFinite() && store_.v[i].allFinite() && store_.w[i].allFinite();
@@ -452,7 +447,9 @@ std::string Simulation::check_state(Displacements& moved) const {
           << ", " << store_.v[i].z() << ") m/s";
     return msg.str();
   }
-  return {};  // a sum that overflowed, of finite values inside the domain
+  // Not reached: the fast pass fails only where the loop above finds a particle. Reported, not
+  // thrown, so that every rank still stops at this step's reduction.
+  return step_context() + "the state check failed where no particle does (a bug in grainflow)";
 }
 
 void Simulation::resort() {
