@@ -4,6 +4,7 @@
 #include <cstddef>
 #include <cstring>
 #include <span>
+#include <stdexcept>
 
 #include "engine/vec3.hpp"
 
@@ -16,6 +17,9 @@ namespace grainflow {
 /// test cost about as much as the predictor's pass (docs/performance.md).
 inline bool all_finite_and_inside(std::span<const Vec3> x, std::span<const Vec3> v,
                                   std::span<const Vec3> w, const Vec3& lo_m, const Vec3& hi_m) {
+  static_assert(sizeof(Vec3) == 3 * sizeof(double), "the packs read Vec3s as plain doubles");
+  if (v.size() != x.size() || w.size() != x.size())
+    throw std::logic_error("all_finite_and_inside: arrays of different lengths");
   using Pack = double __attribute__((vector_size(8 * sizeof(double))));
   using Mask = long long __attribute__((vector_size(8 * sizeof(double))));
   constexpr std::size_t kPer = 8, kDoubles = 3 * kPer;
