@@ -28,10 +28,6 @@ double thread_cpu_time_s() {
   return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
-// Walls keep particles in; the domain box only bounds the cell grid, so leaving it is an error.
-bool inside(const Vec3& x, const Vec3& lo, const Vec3& hi) {
-  return (x.array() >= lo.array()).all() && (x.array() <= hi.array()).all();
-}
 // The largest radius anywhere: the case's largest diameter, or the largest particle given.
 double global_max_radius(const CaseConfig& c, const ParticleStore& locals, MPI_Comm comm) {
   double local = 0.5 * c.particles.diameter_max_m;
@@ -427,7 +423,9 @@ std::string Simulation::step_context() const {
 
 std::string Simulation::check_state(Displacements& moved) const {
   moved = list_.displacements(store_);
-  // The fast pass (engine/state_check); only when it fails is each particle looked at closely.
+  // Walls keep particles in; the domain box only bounds the cell grid, so leaving it is an
+  // error. The fast pass (engine/state_check); only when it fails is each particle looked at
+  // closely.
   const std::size_t n = store_.n_local();
   const Vec3 lo = config_.domain_min, hi = config_.domain_max;
   if (all_finite_and_inside(std::span(store_.x).first(n), std::span(store_.v).first(n),
@@ -436,7 +434,7 @@ std::string Simulation::check_state(Displacements& moved) const {
   for (std::size_t i = 0; i < n; ++i) {
     const bool finite =
         store_.x[i].allFinite() && store_.v[i].allFinite() && store_.w[i].allFinite();
-    if (finite && inside(store_.x[i], lo, hi)) continue;
+    if (finite && inside_closed_box(store_.x[i], lo, hi)) continue;
     std::ostringstream msg;
     msg << step_context() << "particle " << store_.id[i];
     if (!finite)

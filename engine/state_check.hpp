@@ -10,6 +10,11 @@
 
 namespace grainflow {
 
+/// Whether x lies within the closed box [lo_m, hi_m] (false for a NaN coordinate).
+inline bool inside_closed_box(const Vec3& x, const Vec3& lo_m, const Vec3& hi_m) {
+  return (x.array() >= lo_m.array()).all() && (x.array() <= hi_m.array()).all();
+}
+
 /// Whether every x, v, w is finite and every x within the closed box [lo_m, hi_m] (the
 /// caller then looks no closer). Eight particles at a time: their 24 coordinates are three
 /// packs of eight, whose lanes cycle through the axes, tested against bounds that cycle alike;
@@ -44,8 +49,7 @@ inline bool all_finite_and_inside(std::span<const Vec3> x, std::span<const Vec3>
   bool all = true;
   for (std::size_t l = 0; l < kPer; ++l) all &= good[l] != 0;
   for (std::size_t i = packed; i < n; ++i)
-    all &= (x[i].array() >= lo_m.array()).all() & (x[i].array() <= hi_m.array()).all() &
-           v[i].allFinite() & w[i].allFinite();
+    all &= inside_closed_box(x[i], lo_m, hi_m) & v[i].allFinite() & w[i].allFinite();
   return all;
 }
 
