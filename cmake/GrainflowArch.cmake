@@ -30,3 +30,11 @@ if(NOT grainflow_arch STREQUAL "none")
   add_compile_options(-march=${grainflow_arch} -ffp-contract=fast)
 endif()
 message(STATUS "grainflow: instruction set ${grainflow_arch} (GRAINFLOW_ARCH=${GRAINFLOW_ARCH})")
+
+# Code placement: every function starts on a 64-byte line, where the instruction fetch starts.
+# Without it, the pair loop's speed hung on where unrelated code pushed it: removing the
+# canonical sort from the neighbour list moved the force phase by 16 % with its instructions
+# unchanged (docs/performance.md, twenty-first round).
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  add_compile_options(-falign-functions=64)
+endif()
