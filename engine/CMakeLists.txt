@@ -4,7 +4,6 @@ find_package(toml11 REQUIRED)
 add_library(grainflow_engine
   case_reader.cpp
   case_reader_materials.cpp
-  canonical_order.cpp
   case_text_limits.cpp
   cell_grid.cpp
   checkpoint.cpp

@@ -13,6 +13,7 @@
 #include <fstream>
 #include <functional>
 #include <limits>
+#include <span>
 #include <stdexcept>
 #include <string_view>
 #include <system_error>
@@ -70,8 +71,7 @@ std::uint64_t offset_of(std::uint64_t v, MPI_Comm comm) {
 // Calls f(name, array) for every per-particle array a checkpoint holds, in file order: the
 // field table's kCheckpoint fields (engine/particle_fields). A store that does not keep Gear's
 // derivatives (velocity Verlet) writes zeros for them, and reads none (the checksum then
-// covers them as the zeros they must be). The order keys are there only if the writer held
-// them (a reproducible run): files without them are those of other runs and of older versions.
+// covers them as the zeros they must be).
 template <class Store, class F>
 void for_each_array(Store& s, F&& f) {
   for_each_field(kCheckpoint, [&](const auto& field) {
@@ -127,7 +127,12 @@ std::uint64_t mix(std::uint64_t h, std::int32_t v) {
 // them as derived, which are the values those versions stored, to the bit.
 constexpr int kLastVersionWithStoredMass = 3;
 
-std::uint64_t particle_hash(const ParticleStore& s, std::size_t i, int version) {
+// Files of reproducible runs made before its pair sums were exact also hold particles/order_key
+// (uint32), a field after all the others: checked with them, then dropped, as nothing needs it.
+constexpr const char* kDroppedOrderKeys = "order_key";
+
+std::uint64_t particle_hash(const ParticleStore& s, std::size_t i, int version,
+                            std::span<const std::uint32_t> dropped_order_keys) {
   std::uint64_t h = 0x67726169'6e666c6full;  // "grainflo"
   for_each_field(kCheckpoint, [&](const auto& field) {
     using T = typename std::decay_t<decltype(field)>::value_type;
@@ -138,6 +143,7 @@ std::uint64_t particle_hash(const ParticleStore& s, std::size_t i, int version) 
     if (version <= kLastVersionWithStoredMass && std::string_view(field.name) == "radius")
       h = mix(mix(h, s.mass_kg(i)), s.inertia_kg_m2(i));
   });
+  if (!dropped_order_keys.empty()) h = mix(h, dropped_order_keys[i]);
   h = mix(h, static_cast<std::uint64_t>(s.history.count(i)));
   for (const PartnerKey key : s.history.partners(i)) h = mix(h, stored_key(key));
   for (const Vec3& spring : s.history.springs(i)) h = mix(h, spring);
@@ -181,9 +187,11 @@ std::uint64_t meta_hash(const CheckpointMeta& m) {
   return h;
 }
 
-std::uint64_t local_particle_hash(const ParticleStore& s, int version) {
+std::uint64_t local_particle_hash(const ParticleStore& s, int version,
+                                  std::span<const std::uint32_t> dropped_order_keys = {}) {
   std::uint64_t sum = 0;
-  for (std::size_t i = 0; i < s.n_local(); ++i) sum += particle_hash(s, i, version);
+  for (std::size_t i = 0; i < s.n_local(); ++i)
+    sum += particle_hash(s, i, version, dropped_order_keys);
   return sum;
 }
 
@@ -585,7 +593,7 @@ CheckpointMeta read_checkpoint(const std::filesystem::path& path, ParticleStore&
   Rows particles, springs;
   std::vector<std::pair<std::string, Hid>> arrays;
   std::vector<std::pair<std::string, Hid>> zero_arrays;  // Gear's, of a velocity Verlet run
-  Hid counts_set, partner_set, spring_set, rolling_set;
+  Hid counts_set, partner_set, spring_set, rolling_set, order_key_set;
   refuse(attempt_together(
       [&] {
         Hid fapl = file_access(comm, kReading);
@@ -615,8 +623,6 @@ CheckpointMeta read_checkpoint(const std::filesystem::path& path, ParticleStore&
         loaded.set_density_kg_m3(meta.parameters.particle_material.density_kg_m3);
         // A velocity Verlet run's Gear derivatives are zeros: not read, not allocated.
         loaded.set_gear_derivatives(meta.parameters.integrator == IntegratorKind::kGear5);
-        loaded.set_order_keys(
-            H5Lexists(h5.get(), particles_path("order_key").c_str(), H5P_DEFAULT) > 0);
         stored_checksum = attributes.uint64("checksum");
 
         const hsize_t n = rows_of(h5.get(), particles_path("id"));
@@ -634,6 +640,9 @@ CheckpointMeta read_checkpoint(const std::filesystem::path& path, ParticleStore&
               zero_arrays.emplace_back(field.name,
                                        open_dataset<Vec3>(h5.get(), particles_path(field.name), n));
           });
+        if (H5Lexists(h5.get(), particles_path(kDroppedOrderKeys).c_str(), H5P_DEFAULT) > 0)
+          order_key_set =
+              open_dataset<std::uint32_t>(h5.get(), particles_path(kDroppedOrderKeys), n);
         counts_set = open_dataset<std::uint8_t>(h5.get(), "contacts/count", n);
         const hsize_t m = rows_of(h5.get(), "contacts/partner");
         partner_set = open_dataset<std::uint64_t>(h5.get(), "contacts/partner", m);
@@ -675,6 +684,11 @@ CheckpointMeta read_checkpoint(const std::filesystem::path& path, ParticleStore&
                     dxpl.get());
         });
         const std::string nonzero = nonzero_dataset(zero_arrays, particles, dxpl.get());
+        const bool old_order_keys = order_key_set.get() >= 0;
+        std::vector<std::uint32_t> order_keys(old_order_keys ? particles.count : 0);
+        if (old_order_keys)
+          read_rows(order_key_set.get(), particles_path(kDroppedOrderKeys), order_keys.data(),
+                    particles, dxpl.get());
         // Straight into the history's flat arrays: no second copy, no growing run by run.
         loaded.history.assign_counts(std::vector<std::uint32_t>(counts.begin(), counts.end()));
         std::vector<std::uint64_t> stored_partners(springs.count);
@@ -683,7 +697,7 @@ CheckpointMeta read_checkpoint(const std::filesystem::path& path, ParticleStore&
         read_springs(loaded.history, spring_set.get(), rolling_set.get(), springs, dxpl.get());
         if (!nonzero.empty()) throw Refusal(nonzero);
         set_partners(loaded, stored_partners);
-        local_hash = local_particle_hash(loaded, meta.version);
+        local_hash = local_particle_hash(loaded, meta.version, order_keys);
       },
       comm));
   // Hashed from what the store now holds, so the check covers the whole way from disk.
@@ -697,6 +711,7 @@ CheckpointMeta read_checkpoint(const std::filesystem::path& path, ParticleStore&
   partner_set.reset();
   spring_set.reset();
   rolling_set.reset();
+  order_key_set.reset();
   h5.reset();
   // HDF5 keeps the blocks a read freed on its own free lists (about 0.4 MB a rank for the 100k
   // hopper); they would stay resident for the whole run.

@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <span>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -71,13 +72,24 @@ int collect_wall_touches(const ParticleStore& p, std::size_t i,
 
 }  // namespace
 
+ExactPairSums ExactPairSums::for_law(const PairMaterial& m, double max_radius_m) {
+  // Hertz: F = 4/3 E* sqrt(R* d) d, here with R* = R/2 and d = R (Johnson, Contact Mechanics,
+  // 1985, eq. 4.23).
+  const double hertz_n = 4.0 / 3.0 * m.effective_youngs_pa *
+                         std::sqrt(0.5 * max_radius_m * max_radius_m) * max_radius_m;
+  const double force_n = 4 * hertz_n;
+  return {ExactSumGrid(force_n), ExactSumGrid(force_n * max_radius_m)};
+}
+
 ContactForces::ContactForces(HertzMindlin particle_law, HertzMindlin wall_law, Vec3 gravity,
-                             const std::vector<PolygonWall>& walls)
+                             const std::vector<PolygonWall>& walls,
+                             std::optional<ExactPairSums> exact_sums)
     : particle_law_(particle_law),
       wall_law_(wall_law),
       gravity_(gravity),
       walls_(walls),
-      rolling_(particle_law.material().rolling != RollingModel::kNone) {
+      rolling_(particle_law.material().rolling != RollingModel::kNone),
+      exact_(exact_sums) {
   if (wall_law.material().rolling != particle_law.material().rolling)
     throw std::logic_error("ContactForces: one rolling model for both pairs");
 }
@@ -91,33 +103,58 @@ void require_rolling_slots(const NeighborList& list) {
 
 ContactCounts ContactForces::compute(ParticleStore& p, NeighborList& list, double t_s,
                                      double dt_s) const {
-  add_gravity(p);
-  // The walls before the pairs: a particle's forces are summed in one order in every mode.
+  if (!rolling_) return compute_with<false>(p, list, t_s, dt_s);
+  require_rolling_slots(list);
+  return compute_with<true>(p, list, t_s, dt_s);
+}
+
+template <bool kRolling>
+ContactCounts ContactForces::compute_with(ParticleStore& p, NeighborList& list, double t_s,
+                                          double dt_s) const {
+  // A particle's forces are summed in one order in every run of a mode.
   ContactCounts counts;
-  if (rolling_) {
-    require_rolling_slots(list);
-    counts.wall = add_wall_forces<true>(p, list, t_s, dt_s);
-    counts.particle_pairs = add_pair_forces<true>(p, list, list.active_pairs(), dt_s);
+  if (!exact_) {
+    start_sums(p, gravity_);
+    counts.wall = add_wall_forces<kRolling>(p, list, t_s, dt_s);
+    counts.particle_pairs = add_pair_forces<kRolling, false>(p, list, list.active_pairs(), dt_s);
   } else {
-    counts.wall = add_wall_forces<false>(p, list, t_s, dt_s);
-    counts.particle_pairs = add_pair_forces<false>(p, list, list.active_pairs(), dt_s);
+    // The exact pair sums start from zero; gravity and the walls are added to them after.
+    start_sums(p, Vec3::Zero());
+    counts.particle_pairs = add_pair_forces<kRolling, true>(p, list, list.active_pairs(), dt_s);
+    add_gravity_to_exact_sums(p);
+    counts.wall = add_wall_forces<kRolling>(p, list, t_s, dt_s);
   }
   return counts;
 }
 
-void ContactForces::add_gravity(ParticleStore& p) const {
+void ContactForces::start_sums(ParticleStore& p, const Vec3 g) const {
   // Raw pointers, held in registers: through the vectors, each store would make the compiler
   // load their data pointers again.
   Vec3 *const force = p.force_sums().data(), *const torque = p.torque_sums().data();
   std::int32_t* const contacts = p.contacts.data();
   const double* const radius = p.radius.data();
   const double mass_per_cubed_radius = p.mass_per_cubed_radius();
-  const Vec3 g = gravity_;
   const std::size_t n = p.n_local();
   for (std::size_t i = 0; i < n; ++i) {
     force[i] = sphere_mass_kg(mass_per_cubed_radius, radius[i]) * g;
     torque[i].setZero();
     contacts[i] = 0;
+  }
+}
+
+void ContactForces::add_gravity_to_exact_sums(ParticleStore& p) const {
+  Vec3* const force = p.force_sums().data();
+  const std::int32_t* const contacts = p.contacts.data();
+  const double* const radius = p.radius.data();
+  const double mass_per_cubed_radius = p.mass_per_cubed_radius();
+  const Vec3 g = gravity_;
+  const std::size_t n = p.n_local();
+  for (std::size_t i = 0; i < n; ++i) {
+    if (contacts[i] > ExactSumGrid::kMaxTerms) [[unlikely]]
+      throw RunError("particle " + std::to_string(p.id[i]) + " touches " +
+                     std::to_string(contacts[i]) + " others at once; reproducible mode sums " +
+                     std::to_string(ExactSumGrid::kMaxTerms) + " at most");
+    force[i] += sphere_mass_kg(mass_per_cubed_radius, radius[i]) * g;
   }
 }
 
@@ -186,7 +223,7 @@ void find_touching(const Vec3* x, const double* radius, std::span<NeighborPair> 
 }
 }  // namespace
 
-template <bool kRolling>
+template <bool kRolling, bool kExact>
 std::int64_t ContactForces::add_pair_forces(ParticleStore& p, NeighborList& list,
                                             std::span<NeighborPair> pairs, double dt_s) const {
   const PairArrays a(p);
@@ -204,7 +241,7 @@ std::int64_t ContactForces::add_pair_forces(ParticleStore& p, NeighborList& list
       const int used = static_cast<int>(std::min<std::size_t>(kLanes, n - t));
       std::array<NeighborPair*, kLanes> pack;
       for (int l = 0; l < kLanes; ++l) pack[l] = &chunk[touching[t + (l < used ? l : 0)]];
-      owned_pairs += add_pack_forces<kRolling>(a, list, pack, used, dt_s);
+      owned_pairs += add_pack_forces<kRolling, kExact>(a, list, pack, used, dt_s);
     }
   }
   return owned_pairs;
@@ -262,7 +299,64 @@ PackInput gather(const PairArrays& a, NeighborList& list,
 }
 }  // namespace
 
-template <bool kRolling>
+namespace {
+// A pair whose force or torque (`unit`: N or N m) is too large for the exact sums: the run has
+// gone unstable.
+[[noreturn]] void throw_beyond_grid(const ExactSumGrid& grid, const char* unit, const PairArrays& a,
+                                    std::size_t i, std::size_t j) {
+  std::ostringstream msg;
+  msg << "particles " << a.id[i] << " and " << a.id[j] << ": a force or torque of the pair "
+      << "reached reproducible mode's exact-sum limit of " << grid.limit() << " " << unit
+      << ": the run has gone unstable";
+  throw RunError(msg.str());
+}
+// One torque term of pair (i, j) on the grid, refused beyond its limit.
+Vec3 on_grid(const ExactSumGrid& grid, const Vec3& t, const PairArrays& a, std::size_t i,
+             std::size_t j) {
+  if ((t.cwiseAbs().array() >= grid.limit()).any()) throw_beyond_grid(grid, "N m", a, i, j);
+  return {grid.round(t.x()), grid.round(t.y()), grid.round(t.z())};
+}
+// A pack's terms for exact sums: the force on i and the torque terms on i and j, on their
+// grids (the torques only with `round_torques`: with rolling resistance they are rounded once
+// the rolling torque is in), and the lanes whose terms reach the grids' limits.
+struct ExactPackTerms {
+  Lanes3 force, torque_i, torque_j;
+  LaneMask force_beyond, torque_beyond;
+};
+ExactPackTerms exact_pack_terms(const ExactPairSums& grids, const Lanes3& f_ij,
+                                const Lanes3& n_x_ft, Lanes arm_i, Lanes arm_j,
+                                bool round_torques) {
+  ExactPackTerms t;
+  t.torque_i = -(arm_i * n_x_ft);
+  t.torque_j = -(arm_j * n_x_ft);
+  t.force_beyond = grids.force.beyond(f_ij);
+  t.torque_beyond = grids.torque.beyond(t.torque_i) | grids.torque.beyond(t.torque_j);
+  t.force = grids.force.round(f_ij);
+  if (round_torques) {
+    t.torque_i = grids.torque.round(t.torque_i);
+    t.torque_j = grids.torque.round(t.torque_j);
+  }
+  return t;
+}
+// Adds pair (i, j)'s terms, already on their grids, to the sums of whichever of i and j are
+// local, as the default loop does.
+void add_exact_terms(const PairArrays& a, std::size_t i, std::size_t j, const Vec3& force_term,
+                     const Vec3& torque_i, const Vec3& torque_j, std::int64_t& owned_pairs) {
+  if (i < a.n_local) {
+    a.force[i] += force_term;
+    a.torque[i] += torque_i;
+    ++a.contacts[i];
+    ++owned_pairs;
+  }
+  if (j < a.n_local) {
+    a.force[j] -= force_term;
+    a.torque[j] += torque_j;
+    ++a.contacts[j];
+  }
+}
+}  // namespace
+
+template <bool kRolling, bool kExact>
 std::int64_t ContactForces::add_pack_forces(const PairArrays& a, NeighborList& list,
                                             const std::array<NeighborPair*, kLanes>& pack, int used,
                                             double dt_s) const {
@@ -283,6 +377,8 @@ std::int64_t ContactForces::add_pack_forces(const PairArrays& a, NeighborList& l
   // d^2 < r_sum^2 (find_touching) can still round to dist >= r_sum: no overlap, no contact.
   // Decided only now, so that nothing waits for the square root before the law.
   const LaneMask touches = dist < r_sum;
+  [[maybe_unused]] ExactPackTerms exact;
+  if constexpr (kExact) exact = exact_pack_terms(*exact_, f_ij, n_x_ft, arm_i, arm_j, !kRolling);
 
   std::int64_t owned_pairs = 0;
   for (int l = 0; l < used; ++l) {
@@ -296,6 +392,12 @@ std::int64_t ContactForces::add_pack_forces(const PairArrays& a, NeighborList& l
     if (dist[l] == 0)
       throw RunError("particles " + std::to_string(a.id[i]) + " and " + std::to_string(a.id[j]) +
                      " have coincident centres");
+    if constexpr (kExact) {
+      if (exact.force_beyond[l]) [[unlikely]]
+        throw_beyond_grid(exact_->force, "N", a, i, j);
+      if (exact.torque_beyond[l]) [[unlikely]]
+        throw_beyond_grid(exact_->torque, "N m", a, i, j);
+    }
     // Every rank that sees the pair keeps its own copy of the spring, advanced identically.
     if (pair.slot == kNoSpring) pair.slot = list.new_spring();
     list.spring(pair.slot) = in.spring.lane(l);
@@ -305,6 +407,15 @@ std::int64_t ContactForces::add_pack_forces(const PairArrays& a, NeighborList& l
           c.normal.lane(l), a.w[i] - a.w[j], f.tangential_stiffness_n_m[l], f.normal_n[l],
           c.effective_radius_m[l], particle_law_.material().rolling_friction,
           list.rolling_spring(pair.slot), dt_s);
+    if constexpr (kExact) {
+      Vec3 t_i = exact.torque_i.lane(l), t_j = exact.torque_j.lane(l);
+      if constexpr (kRolling) {
+        t_i = on_grid(exact_->torque, t_i + rolling_i, a, i, j);
+        t_j = on_grid(exact_->torque, t_j - rolling_i, a, i, j);
+      }
+      add_exact_terms(a, i, j, exact.force.lane(l), t_i, t_j, owned_pairs);
+      continue;
+    }
     const Vec3 f_l = f_ij.lane(l), t_l = n_x_ft.lane(l);
     // A pair across a subdomain boundary is counted where its owner (the smaller id) is local.
     if (i < a.n_local) {

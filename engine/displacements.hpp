@@ -29,7 +29,7 @@ struct Displacements {
 
 /// The displacements of points x from their build positions x_at_build (as many), measured
 /// from `shift_m`, against the points' wall margins. Every point gets the same arithmetic
-/// wherever it is in the arrays (reproducible mode rests on it).
+/// wherever it is in the arrays.
 Displacements measure_displacements(std::span<const Vec3> x,
                                     std::span<const Eigen::Vector3f> x_at_build,
                                     std::span<const float> wall_margin_m, const Vec3& shift_m);

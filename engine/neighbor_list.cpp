@@ -11,7 +11,6 @@
 #include <type_traits>
 #include <utility>
 
-#include "engine/canonical_order.hpp"
 #include "engine/memory_usage.hpp"
 #include "engine/vector_growth.hpp"
 
@@ -80,36 +79,6 @@ void move_slots(std::vector<Vec3>& springs, std::span<std::int32_t> dest, std::s
   }
 }
 
-// Pairs in lexicographic order of (first, second), where first is the place of the pair's
-// canonically earlier particle (engine/canonical_order) and second the other's: each
-// particle then meets its partners in canonical order, before them the pairs in which it is
-// second, after them those in which it is first. A counting sort by first into `sorted`, then
-// each particle's few partners.
-void sort_canonically(PairVector& pairs, PairVector& sorted, const ParticleStore& p) {
-  const std::vector<std::uint32_t> place = canonical_places(p);
-  const auto first = [&](const NeighborPair& pair) {
-    return std::min(place[pair.i], place[pair.j]);
-  };
-  const auto second = [&](const NeighborPair& pair) {
-    return std::max(place[pair.i], place[pair.j]);
-  };
-  const std::size_t n = p.size();
-  std::vector<std::uint32_t> begin(n + 1, 0);
-  for (const NeighborPair& pair : pairs) ++begin[first(pair) + 1];
-  for (std::size_t k = 0; k < n; ++k) begin[k + 1] += begin[k];
-  if (sorted.capacity() < pairs.size()) {
-    // Not grown by doubling; a sixteenth to spare where it is kept for the next build.
-    const std::size_t want = pairs.size();
-    PairVector().swap(sorted);
-    sorted.reserve(kept_between_builds(want) ? want + want / 16 : want);
-  }
-  sorted.resize(pairs.size());
-  std::vector<std::uint32_t> cursor(begin.begin(), begin.end() - 1);
-  for (const NeighborPair& pair : pairs) sorted[cursor[first(pair)]++] = pair;
-  for (std::size_t k = 0; k < n; ++k)
-    std::sort(sorted.begin() + begin[k], sorted.begin() + begin[k + 1],
-              [&](const NeighborPair& l, const NeighborPair& r) { return second(l) < second(r); });
-}
 }  // namespace
 
 std::int32_t NeighborList::new_spring() {
@@ -132,13 +101,11 @@ std::int32_t NeighborList::new_spring() {
 }
 
 void NeighborList::build(ParticleStore& p, CellGrid& grid, const WallIndex& wall_index,
-                         const std::vector<PolygonWall>& walls, double t_s, bool canonical) {
+                         const std::vector<PolygonWall>& walls, double t_s) {
   if (p.size() > std::numeric_limits<std::uint32_t>::max())
     throw std::length_error("NeighborList: more than 2^32 particles on one rank");
   if (p.history.width() != width_)
     throw std::logic_error("NeighborList::build: the history's width is not the list's");
-  if (canonical && !p.holds_order_keys())
-    throw std::logic_error("NeighborList::build: a canonical order needs the store's order keys");
   n_local_ = p.n_local();
   if (built_) begun_ = springs_.size() - std::min(springs_.size(), slots_at_build_);
   // The last build's positions are not needed again: not held through this build's peak.
@@ -148,7 +115,7 @@ void NeighborList::build(ParticleStore& p, CellGrid& grid, const WallIndex& wall
     ghost_entries_ += static_cast<std::size_t>(p.history.count(i));
   adopt_springs(p.history);
   grid.bin(p.x);
-  build_pairs(p, grid, canonical);
+  build_pairs(p, grid);
   build_walls(p, grid, wall_index, walls, t_s);
   // The slots are the histories' springs; their partners go now, and the histories fill again
   // at store_history() or hand_history_back(). Memory peaks here (pairs, slots and partners).
@@ -177,16 +144,15 @@ void NeighborList::for_each_pair_in_reach(const ParticleStore& p, const CellGrid
                               });
 }
 
-void NeighborList::build_pairs(const ParticleStore& p, const CellGrid& grid, bool canonical) {
+void NeighborList::build_pairs(const ParticleStore& p, const CellGrid& grid) {
   ReachFilter filter(grid.origin(), skin_m_);
   // A pair's gap tier: the number of tier gaps, below the last tier, that its spheres' gap
   // spans, measured as the reach test measures (d2 against a squared reach). Branch-free: the
-  // tiers are nearly even. In canonical order every pair is in the first tier.
-  const int tiers = canonical ? 1 : kGapTiers;
+  // tiers are nearly even.
   const auto tier_of = [&](std::uint32_t a, std::uint32_t b, double d2) {
     const double r_sum = p.radius[a] + p.radius[b];
     int t = 0;
-    for (int k = 1; k < tiers; ++k) {
+    for (int k = 1; k < kGapTiers; ++k) {
       const double reach = r_sum + k * tier_gap_m_;
       t += d2 >= reach * reach;
     }
@@ -242,18 +208,6 @@ void NeighborList::build_pairs(const ParticleStore& p, const CellGrid& grid, boo
     tier_end_[k] = found;
   }
   pairs_.resize(found);
-  if (canonical) {
-    // Below a huge page the sort's array is kept from build to build, as the pairs' storage is,
-    // and the sorted pairs are copied back; above, the sorted array becomes the pairs' (of
-    // exactly their size) and the other is freed.
-    sort_canonically(pairs_, sort_scratch_, p);
-    if (kept_between_builds(sort_scratch_.capacity())) {
-      std::copy(sort_scratch_.begin(), sort_scratch_.end(), pairs_.begin());
-    } else {
-      pairs_.swap(sort_scratch_);
-      PairVector().swap(sort_scratch_);
-    }
-  }
   trim(pairs_);
   active_tiers_ = 1;
   for (std::size_t k = 0; k < pairs_.size(); ++k) {
@@ -505,8 +459,7 @@ std::size_t NeighborList::memory_bytes() const {
          wall_candidates_.capacity() * sizeof(WallCandidate) + springs_.capacity() * sizeof(Vec3) +
          near_walls_.capacity() * sizeof(std::uint32_t) +
          x_at_build_.capacity() * sizeof(Eigen::Vector3f) +
-         wall_margin_m_.capacity() * sizeof(float) + free_slots_.capacity() * sizeof(std::int32_t) +
-         sort_scratch_.capacity() * sizeof(NeighborPair);
+         wall_margin_m_.capacity() * sizeof(float) + free_slots_.capacity() * sizeof(std::int32_t);
 }
 
 }  // namespace grainflow

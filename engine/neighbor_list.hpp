@@ -61,11 +61,9 @@ class NeighborList {
 
   /// Builds the lists for the store's locals and ghosts (grid binned on all of them) and takes
   /// the store's history's springs as its slots (each pair gets its entry's), leaving the
-  /// history empty. The pairs are in the order the cell grid meets them; with `canonical`,
-  /// each particle meets its partners in the canonical order of the store's order keys and ids
-  /// (engine/canonical_order), whatever the storage order (reproducible mode).
+  /// history empty. The pairs are in the order the cell grid meets them, tier by tier.
   void build(ParticleStore& p, CellGrid& grid, const WallIndex& wall_index,
-             const std::vector<PolygonWall>& walls, double t_s, bool canonical);
+             const std::vector<PolygonWall>& walls, double t_s);
   /// Writes the springs in use back into the histories of the locals that own them (the
   /// canonical state), replacing what the histories held. The list stays as it was (a
   /// checkpoint in mid-run).
@@ -140,7 +138,7 @@ class NeighborList {
   std::size_t first_of(std::int32_t slot) const {
     return static_cast<std::size_t>(slot) * static_cast<std::size_t>(width_);
   }
-  void build_pairs(const ParticleStore& p, const CellGrid& grid, bool canonical);
+  void build_pairs(const ParticleStore& p, const CellGrid& grid);
   void build_walls(const ParticleStore& p, const CellGrid& grid, const WallIndex& wall_index,
                    const std::vector<PolygonWall>& walls, double t_s);
   /// The histories' entries as store_history lays them out (one run per owner, in key
@@ -180,9 +178,8 @@ class NeighborList {
   std::vector<std::uint32_t> near_walls_;  // the locals with a wall candidate
   std::vector<Vec3> springs_;              // width_ per slot
   std::vector<std::int32_t> free_slots_;   // slots of contacts that ended since the build
-  PairVector sort_scratch_;  // the canonical sort's, kept below a huge page (reproducible mode)
-  std::size_t ghost_entries_ = 0;   // the ghosts' history entries at the last build
-  std::size_t slots_at_build_ = 0;  // springs_.size() after the build
+  std::size_t ghost_entries_ = 0;          // the ghosts' history entries at the last build
+  std::size_t slots_at_build_ = 0;         // springs_.size() after the build
   std::size_t begun_ = 0;  // slots added between the last two builds (ended ones are reused)
   std::vector<Eigen::Vector3f> x_at_build_;  // locals' positions at the build, rounded
   // Per local, how far it may move from its build position before it could touch a wall it has

@@ -12,12 +12,11 @@ namespace grainflow {
 
 /// Which traffic carries a field (a bit set).
 enum FieldUse : unsigned {
-  kMigrate = 1u << 0,           ///< travels with a particle to its new owner
-  kGhostBuild = 1u << 1,        ///< copied into a neighbour's ghost when ghosts are built
-  kGhostUpdate = 1u << 2,       ///< refreshed in the ghost slots every step between builds
-  kCheckpoint = 1u << 3,        ///< written to checkpoints (and covered by their checksum)
-  kGearOnly = 1u << 4,          ///< only stored when the integrator is Gear's (empty otherwise)
-  kReproducibleOnly = 1u << 5,  ///< only stored in reproducible mode (empty otherwise)
+  kMigrate = 1u << 0,      ///< travels with a particle to its new owner
+  kGhostBuild = 1u << 1,   ///< copied into a neighbour's ghost when ghosts are built
+  kGhostUpdate = 1u << 2,  ///< refreshed in the ghost slots every step between builds
+  kCheckpoint = 1u << 3,   ///< written to checkpoints (and covered by their checksum)
+  kGearOnly = 1u << 4,     ///< only stored when the integrator is Gear's (empty otherwise)
 };
 
 /// One per-particle array of the store.
@@ -54,8 +53,6 @@ inline constexpr std::tuple kParticleFields{
     ParticleField<Vec3>{"force", &ParticleStore::force, kGearOnly},
     ParticleField<Vec3>{"torque", &ParticleStore::torque, kGearOnly},
     ParticleField<std::int32_t>{"contacts", &ParticleStore::contacts, kMigrate},
-    ParticleField<std::uint32_t>{"order_key", &ParticleStore::order_key,
-                                 kMigrate | kGhostBuild | kCheckpoint | kReproducibleOnly},
 };
 
 /// Calls f(field) for every field, in table order.

@@ -63,20 +63,13 @@ void ParticleStore::reserve(std::size_t n) {
 }
 
 bool ParticleStore::holds(unsigned field_use) const {
-  return (gear_ || (field_use & kGearOnly) == 0) &&
-         (order_keys_ || (field_use & kReproducibleOnly) == 0);
+  return gear_ || (field_use & kGearOnly) == 0;
 }
 
 void ParticleStore::set_gear_derivatives(bool on) {
   if (on == gear_) return;
   gear_ = on;
   set_optional(kGearOnly, on);
-}
-
-void ParticleStore::set_order_keys(bool on) {
-  if (on == order_keys_) return;
-  order_keys_ = on;
-  set_optional(kReproducibleOnly, on);
 }
 
 void ParticleStore::set_optional(unsigned field_use, bool on) {

@@ -38,8 +38,8 @@ inline double sphere_inertia_kg_m2(double m_kg, double r_m) {
 /// Per-particle arrays. Positions carry their time derivatives up to the 5th (Gear's
 /// six-value form, unscaled); angular velocity carries its derivatives up to the 4th.
 /// Indices [0, n_local) are owned, [n_local, size()) are ghosts copied from neighbours. Only
-/// the arrays of the fields a ghost carries (kGhostBuild: id, radius, layer, x, v, w, and the
-/// order key) have ghost rows; the others (a, dw, Gear's derivatives, force, torque, contacts)
+/// the arrays of the fields a ghost carries (kGhostBuild: id, radius, layer, x, v, w) have
+/// ghost rows; the others (a, dw, Gear's derivatives, force, torque, contacts)
 /// hold n_local.
 class ParticleStore {
  public:
@@ -63,8 +63,6 @@ class ParticleStore {
   std::vector<Vec3> force;             ///< N, summed each step (Gear only; see force_sums)
   std::vector<Vec3> torque;            ///< N m (Gear only)
   std::vector<std::int32_t> contacts;  ///< particle-particle plus wall contacts this step
-  /// Reproducible mode's locality key (engine/canonical_order; empty in default mode).
-  std::vector<std::uint32_t> order_key;
 
   ContactHistory history;  ///< tangential springs, held by the owning particle of each pair
 
@@ -119,9 +117,6 @@ class ParticleStore {
   /// Torque on local i from the last completed step, N m (I dw under velocity Verlet).
   Vec3 torque_nm(std::size_t i) const { return gear_ ? torque[i] : inertia_kg_m2(i) * dw[i]; }
   void set_gear_derivatives(bool on);
-  /// Whether order_key is stored (reproducible mode); off by default.
-  bool holds_order_keys() const { return order_keys_; }
-  void set_order_keys(bool on);
   /// Whether the store holds the arrays of a field with these FieldUse bits
   /// (engine/particle_fields): the optional ones only while they are switched on.
   bool holds(unsigned field_use) const;
@@ -135,7 +130,6 @@ class ParticleStore {
   std::size_t n_local_ = 0;
   void set_optional(unsigned field_use, bool on);
   bool gear_ = true;
-  bool order_keys_ = false;
   std::size_t ghosts_at_last_clear_ = 0;  // for the room a re-sort leaves
   double density_kg_m3_ = std::numeric_limits<double>::quiet_NaN();
   double mass_per_cubed_radius_ = std::numeric_limits<double>::quiet_NaN();  // rho (4/3) pi

@@ -71,6 +71,11 @@ double skin_of(const CaseConfig& c, double max_radius_m) {
 // Wall time, for communication: waiting for a message burns no CPU in the model of the paper,
 // but Open MPI polls, so thread CPU time would count waiting as work.
 using comm::wall_time_s;
+// Reproducible mode sums the pairs exactly (engine/exact_sum); the default mode in list order.
+std::optional<ExactPairSums> exact_pair_sums(const CaseConfig& c, double max_radius_m) {
+  if (!c.decomposition.reproducible) return std::nullopt;
+  return ExactPairSums::for_law(particle_pair(c), max_radius_m);
+}
 }  // namespace
 
 std::vector<ParticleSpec> round_robin_share(const std::vector<ParticleSpec>& all, MPI_Comm comm) {
@@ -113,7 +118,7 @@ Simulation::Simulation(const CaseConfig& config, ParticleStore locals, std::int6
       walls_(make_walls(config.walls)),
       list_(skin_of(config, max_radius_m_), history_width(config.contacts)),
       forces_(HertzMindlin(particle_pair(config)), HertzMindlin(wall_pair(config)), config.gravity,
-              walls_),
+              walls_, exact_pair_sums(config, max_radius_m_)),
       integrator_(make_integrator(config.integrator, particle_pair(config).restitution < 1 ||
                                                          wall_pair(config).restitution < 1)),
       exchange_(comm),
@@ -130,14 +135,6 @@ Simulation::Simulation(const CaseConfig& config, ParticleStore locals, std::int6
   store_.history.set_width(history_width(config.contacts));
   // The whole domain must fit the grid's cell indices, whatever part of it a box covers later.
   make_grid(config, config.domain_min, config.domain_max, cell_size_m_);
-  if (config.decomposition.reproducible) {
-    // A reproducible run's checkpoint brings the keys of its last re-key step.
-    keys_loaded_ = store_.holds_order_keys();
-    store_.set_order_keys(true);
-    locality_.emplace(config.domain_min, config.domain_max, cell_size_m_);
-  } else {
-    store_.set_order_keys(false);
-  }
   place_initial_planes();
   exchange_.migrate(store_, decomposition_);
 }
@@ -175,7 +172,7 @@ void Simulation::fit_grid_to_particles() {
   grid_box_ = *region;
 }
 
-void Simulation::exchange_for_build(double& comm_s, bool rekey) {
+void Simulation::exchange_for_build(double& comm_s) {
   // The springs go back to their owners, which may now move to other ranks.
   list_.hand_history_back(store_);
   store_.clear_ghosts();
@@ -183,12 +180,7 @@ void Simulation::exchange_for_build(double& comm_s, bool rekey) {
   exchange_.migrate(store_, decomposition_);
   comm_s += wall_time_s() - start;
   clock_.stamp(Phase::kMigrate);
-  if (config_.decomposition.reproducible) {
-    if (rekey) {
-      assign_order_keys(store_, *locality_);
-      resort();
-    }
-  } else if (step_ - last_resort_step_ >= kResortInterval) {
+  if (step_ - last_resort_step_ >= kResortInterval) {
     resort();
     last_resort_step_ = step_;
   }
@@ -203,11 +195,11 @@ void Simulation::build_list() {
   fit_grid_to_particles();
   // Migration's and the ghost build's buffers are gone; the list is about to be made anew.
   release_free_heap_pages();
-  list_.build(store_, *grid_, *wall_index_, walls_, time_s_, config_.decomposition.reproducible);
+  list_.build(store_, *grid_, *wall_index_, walls_, time_s_);
 }
 
-void Simulation::rebuild(double& comm_s, bool rekey) {
-  collectively([&] { exchange_for_build(comm_s, rekey); });
+void Simulation::rebuild(double& comm_s) {
+  collectively([&] { exchange_for_build(comm_s); });
   clock_.stamp(Phase::kBuildAgree);
   // The list is this rank's own work, with no message: a failure in it is reported at the next
   // step's reduction, as a force evaluation's is. A rank whose build takes longer (more
@@ -236,7 +228,7 @@ void Simulation::notify_start() {
   started_ = true;
   clock_.mark();
   double comm_s = 0;
-  rebuild(comm_s, !keys_loaded_);
+  rebuild(comm_s);
   collectively([&] {
     if (!pending_failure_.empty()) throw RunError(std::exchange(pending_failure_, {}));
   });
@@ -279,19 +271,13 @@ Displacements Simulation::agree_on_failures_and_displacement(const std::string& 
   return Displacements::from_doubles(merged);
 }
 
-bool Simulation::rekey_due() const {
-  // Every run of a reproducible case changes its keys at the same steps, and builds its lists
-  // there (a list's order follows the keys at its build).
-  return config_.decomposition.reproducible && step_ % kRekeyInterval == 0;
-}
-
-bool Simulation::rebuild_due(const Displacements& moved, bool rekey) {
+bool Simulation::rebuild_due(const Displacements& moved) {
   // The list measures displacements from its build positions rounded to single precision,
   // each off by at most kBuildPositionRounding |x|, and |x| is bounded by the domain's corners.
   const double largest_x_m =
       config_.domain_min.cwiseAbs().cwiseMax(config_.domain_max.cwiseAbs()).norm();
   const double rounding_m = kBuildPositionRounding * largest_x_m;
-  const bool building = rekey || list_.outdated(moved, rounding_m);
+  const bool building = list_.outdated(moved, rounding_m);
   if (!building) list_.activate_tiers_if_due(moved, rounding_m);
   list_.follow(moved);  // a build makes the shift zero again
   // Moved planes need migration and new ghosts; balancing is collective, at the same steps.
@@ -330,12 +316,11 @@ void Simulation::step() {
   // as work.
   start = wall_time_s();
   bool rebuilding = false;
-  const bool rekey = rekey_due();
   try {
     moved = agree_on_failures_and_displacement(failure, moved);
     comm_s += wall_time_s() - start;
     clock_.stamp(Phase::kReduce);
-    rebuilding = rebuild_due(moved, rekey);
+    rebuilding = rebuild_due(moved);
   } catch (...) {
     exchange_.finish_ghost_update(store_);  // no message left pending
     throw;
@@ -352,7 +337,7 @@ void Simulation::step() {
     // The CPU time of a build less its messages (polled, so CPU time there is wall time).
     const double build_start = thread_cpu_time_s();
     double build_comm_s = 0;
-    rebuild(build_comm_s, rekey);
+    rebuild(build_comm_s);
     comm_s += build_comm_s;
     compute_s += std::max(0.0, thread_cpu_time_s() - build_start - build_comm_s);
   }
@@ -451,24 +436,16 @@ std::string Simulation::check_state(Displacements& moved) const {
 }
 
 void Simulation::resort() {
-  // Called between migration and the ghost build, when the store holds no ghosts: an order
-  // that keeps neighbours close in memory. In default mode the cells of this rank's grid (z,
-  // then y, then x); in reproducible mode the canonical order, in which its pair loop walks
-  // the particles (engine/canonical_order).
+  // Called between migration and the ghost build, when the store holds no ghosts: the cells of
+  // this rank's grid (z, then y, then x), so that neighbours are close in memory.
+  if (!grid_) fit_grid_to_particles();  // the first build: no grid yet
+  if (!grid_) return;                   // no local particle
   const std::size_t n = store_.n_local();
   std::vector<std::size_t> order = faulted_in_vector<std::size_t>(n);
-  if (config_.decomposition.reproducible) {
-    std::iota(order.begin(), order.end(), std::size_t{0});
-    std::sort(order.begin(), order.end(),
-              [&](std::size_t a, std::size_t b) { return canonically_before(store_, a, b); });
-  } else {
-    if (!grid_) fit_grid_to_particles();  // the first build: no grid yet
-    if (!grid_) return;                   // no local particle
-    // The grid's counting sort (stable: ties in index order), binned again at the list build.
-    grid_->bin(std::span(store_.x).first(n));
-    const std::span<const std::uint32_t> sorted = grid_->sorted();
-    std::copy(sorted.begin(), sorted.end(), order.begin());
-  }
+  // The grid's counting sort (stable: ties in index order), binned again at the list build.
+  grid_->bin(std::span(store_.x).first(n));
+  const std::span<const std::uint32_t> sorted = grid_->sorted();
+  std::copy(sorted.begin(), sorted.end(), order.begin());
   store_.permute_locals(order);
 }
 

@@ -11,7 +11,6 @@
 
 #include <mpi.h>
 
-#include "engine/canonical_order.hpp"
 #include "engine/case_config.hpp"
 #include "engine/cell_grid.hpp"
 #include "engine/contact_forces.hpp"
@@ -109,24 +108,19 @@ class Simulation {
   /// default. A bed's particles keep their neighbours for far longer (docs/performance.md,
   /// eighteenth round).
   static constexpr int kResortInterval = 1000;
-  /// In reproducible mode, the steps between new order keys (engine/canonical_order), each
-  /// with a build and a re-sort into the canonical order: as long as the default mode's
-  /// re-sort, for the same reason (docs/performance.md, nineteenth round).
-  static constexpr int kRekeyInterval = kResortInterval;
 
  private:
   Simulation(const CaseConfig& config, ParticleStore locals, std::int64_t step, bool restarted,
              MPI_Comm comm);
   void place_initial_planes();
-  bool rebuild_due(const Displacements& moved, bool rekey);
-  bool rekey_due() const;
-  /// Migration, ghosts and lists anew; with `rekey`, new order keys (reproducible mode). A
+  bool rebuild_due(const Displacements& moved);
+  /// Migration, ghosts and lists anew. A
   /// failure in the messages stops every rank at once; one in the list is left in
   /// pending_failure_ for the next reduction. The ranks' memory at the build goes to
   /// memory_peak_.
-  void rebuild(double& comm_s, bool rekey);
+  void rebuild(double& comm_s);
   /// The build's messages: springs back to their owners, migration, the re-sort, ghosts.
-  void exchange_for_build(double& comm_s, bool rekey);
+  void exchange_for_build(double& comm_s);
   /// The grid and the neighbour list over the locals and ghosts.
   void build_list();
   /// Makes the cell grid (and wall index) anew when the particles have outgrown it or need
@@ -153,8 +147,6 @@ class Simulation {
   // Over this rank's particles and a margin (grid_region), not the whole box.
   std::optional<CellGrid> grid_;
   std::optional<WallIndex> wall_index_;
-  std::optional<LocalityGrid> locality_;  // reproducible mode's order keys
-  bool keys_loaded_ = false;              // the order keys came with the particles
   Box grid_box_;
   mutable NeighborList list_;  // store_history() writes its springs into the store
   ContactForces forces_;

@@ -1,6 +1,7 @@
 grainflow_unit_test(case_reader_test SOURCES case_reader_test.cpp)
 grainflow_unit_test(integrator_test SOURCES integrator_test.cpp)
 grainflow_unit_test(state_check_test SOURCES state_check_test.cpp)
+grainflow_unit_test(exact_sum_test SOURCES exact_sum_test.cpp)
 grainflow_unit_test(cell_grid_test SOURCES cell_grid_test.cpp)
 grainflow_unit_test(neighbor_list_test SOURCES neighbor_list_test.cpp)
 grainflow_unit_test(displacements_test SOURCES displacements_test.cpp)

@@ -112,8 +112,6 @@ ParticleStore random_store(int rank, int ranks, std::uint64_t seed, const Layout
   // Gear's derivatives only where the recorded integrator is Gear's, as a run stores them.
   const bool gear = testing::checkpoint_test_config(seed).integrator == IntegratorKind::kGear5;
   s.set_gear_derivatives(gear);
-  // Order keys as a reproducible run holds them, for some seeds (1: none, 2 and 10: keys).
-  s.set_order_keys((seed / 2) % 2 == 1);
   const std::size_t n = count_on(rank, ranks, layout);
   s.append_locals(n);
   for (std::size_t i = 0; i < n; ++i) {
@@ -133,7 +131,6 @@ ParticleStore random_store(int rank, int ranks, std::uint64_t seed, const Layout
       s.w4[i] = vec(1.0e10);
       s.w5[i] = vec(1.0e13);
     }
-    if (s.holds_order_keys()) s.order_key[i] = static_cast<std::uint32_t>(rng());
     if (!layout.springs) continue;
     // Counts 0..kSlots, with particle 1 full and every 5th without contacts.
     const int count = i % 5 == 0 ? 0 : i == 1 ? 16 : static_cast<int>(rng() % (16 + 1));
@@ -213,10 +210,6 @@ std::string difference(const ParticleStore& a, std::size_t i, const ParticleStor
     field("w4", a.w4, b.w4);
     field("w5", a.w5, b.w5);
   }
-  if (a.holds_order_keys() != b.holds_order_keys())
-    d += " order keys held";
-  else if (a.holds_order_keys())
-    field("order_key", a.order_key, b.order_key);
   const int n = a.history.count(i);
   if (n != b.history.count(j)) {
     d += " history count";
@@ -564,16 +557,26 @@ TEST(Checkpoint, RefusesAFlippedBitInAnyDataset) {
   check("x5", flip_in_value(good, dir / "x5.h5", s.x5[9].x()));
   check("w", flip_in_value(good, dir / "w.h5", s.w[10].z()));
   check("w5", flip_in_value(good, dir / "w5.h5", s.w5[11].y()));
-  check("order_key", flip_in_value(good, dir / "order_key.h5", s.order_key[12]));
   check("partner",
         flip_in_value(good, dir / "partner.h5", stored_key(s.history.partners(with_contacts)[0])));
   check("spring", flip_in_value(good, dir / "spring.h5", s.history.springs(with_contacts)[0].x()));
   check("step_attribute", flip_in_value(good, dir / "step_attribute.h5", test_meta(10).step));
 
-  // Somewhere in the middle of the file (particle data at this size), and the file's end.
+  // In the middle of the positions' bytes (found by HDF5, not guessed: the layout of the file
+  // moves with its datasets), and the file's end.
   if (world_rank() == 0) {
+    const hid_t f = H5Fopen(good.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+    ASSERT_GE(f, 0);
+    const hid_t x = H5Dopen2(f, "particles/x", H5P_DEFAULT);
+    ASSERT_GE(x, 0);
+    const haddr_t x_offset = H5Dget_offset(x);
+    const hsize_t x_bytes = H5Dget_storage_size(x);
+    H5Dclose(x);
+    H5Fclose(f);
+    ASSERT_NE(x_offset, HADDR_UNDEF);
+    ASSERT_GT(x_bytes, 0u);
     std::vector<char> bytes = slurp(good);
-    bytes[bytes.size() / 2] ^= 0x01;
+    bytes[static_cast<std::size_t>(x_offset + x_bytes / 2)] ^= 0x01;
     spill(dir / "middle.h5", bytes);
     bytes = slurp(good);
     bytes[bytes.size() - 3] ^= 0x01;
@@ -630,6 +633,26 @@ TEST(Checkpoint, ReadsVersion1AsHistoryWithTheMeanWallPair) {
   EXPECT_THROW(require_compatible(file, meta, rolling), InputError);
   config.contacts.tangential = TangentialModel::kMindlinForce;
   EXPECT_THROW(require_compatible(file, meta, config), InputError);
+}
+
+// A reproducible run's file from before its pair sums were exact holds particles/order_key: it
+// still restarts, its keys checked by the checksum (without them the file is refused) and
+// dropped.
+TEST(Checkpoint, ReadsAndDropsTheOrderKeysOfOlderReproducibleRuns) {
+  const fs::path file = fs::path(GRAINFLOW_TEST_DATA) / "checkpoints" / "order_keys.h5";
+  ParticleStore s;
+  const CheckpointMeta meta = read_checkpoint(file, s, MPI_COMM_WORLD);
+  EXPECT_EQ(meta.particle_count, 60);
+  std::int64_t n = static_cast<std::int64_t>(s.n_local());
+  MPI_Allreduce(MPI_IN_PLACE, &n, 1, MPI_INT64_T, MPI_SUM, MPI_COMM_WORLD);
+  EXPECT_EQ(n, 60);
+  EXPECT_NO_THROW(require_compatible(
+      file, meta,
+      read_case_file(fs::path(GRAINFLOW_TEST_DATA) / "checkpoints" / "order_keys_case.toml")));
+  TempDir dir;
+  edit_copy(file, dir / "no_keys.h5",
+            [](hid_t f) { ASSERT_GE(H5Ldelete(f, "particles/order_key", H5P_DEFAULT), 0); });
+  expect_refused(dir / "no_keys.h5", "checksum mismatch");
 }
 
 TEST(Checkpoint, RefusesInconsistentDatasets) {

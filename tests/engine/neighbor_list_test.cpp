@@ -1,9 +1,9 @@
 // The Verlet list against brute force: every pair within r_i + r_j + skin with at least one
 // local is listed once, in canonical orientation; while the list is not outdated (moves of less
 // than half the skin from a common shift, and within each particle's wall margin) every
-// touching pair and wall is still listed, and each pair evaluated (its gap tier active); the
-// canonical order; springs survive a build and a store_history unchanged; wall candidates are
-// the walls within r + skin/2.
+// touching pair and wall is still listed, and each pair evaluated (its gap tier active);
+// springs survive a build and a store_history unchanged; wall candidates are the walls within
+// r + skin/2.
 #include "engine/neighbor_list.hpp"
 
 #include <gtest/gtest.h>
@@ -15,7 +15,6 @@
 #include <utility>
 #include <vector>
 
-#include "engine/canonical_order.hpp"
 #include "engine/contact_history.hpp"
 #include "support/test_case.hpp"
 
@@ -63,26 +62,6 @@ std::set<std::pair<std::uint64_t, std::uint64_t>> brute_force(const ParticleStor
   return pairs;
 }
 
-// Order keys on locals and ghosts, from cells coarse enough that many particles share one
-// (the ids then decide), as a reproducible run's are.
-void give_order_keys(ParticleStore& s) {
-  s.set_order_keys(true);
-  const LocalityGrid coarse(kLo, kHi, 0.006);
-  for (std::size_t i = 0; i < s.size(); ++i) s.order_key[i] = coarse.key(s.x[i]);
-}
-
-// Whether every particle meets its partners, in list order, in canonical order.
-bool partners_met_in_canonical_order(const ParticleStore& s, std::span<const NeighborPair> pairs) {
-  std::vector<std::int64_t> last(s.size(), -1);  // the last partner met, or -1
-  for (const NeighborPair& p : pairs)
-    for (const auto& [self, partner] : {std::pair(p.i, p.j), std::pair(p.j, p.i)}) {
-      if (last[self] >= 0 && !canonically_before(s, static_cast<std::size_t>(last[self]), partner))
-        return false;
-      last[self] = partner;
-    }
-  return true;
-}
-
 struct Fixture {
   ParticleStore s = random_store(1500, 300, 7);
   std::vector<PolygonWall> walls;
@@ -92,59 +71,29 @@ struct Fixture {
 };
 
 TEST(NeighborList, HoldsExactlyThePairsWithinReachOnceInCanonicalOrientation) {
-  for (const bool canonical : {false, true}) {
-    Fixture f;
-    if (canonical) give_order_keys(f.s);
-    f.list.build(f.s, f.grid, f.index, f.walls, 0.0, canonical);
-    std::set<std::pair<std::uint64_t, std::uint64_t>> listed;
-    for (const NeighborPair& p : f.list.pairs()) {
-      EXPECT_LT(f.s.id[p.i], f.s.id[p.j]) << "orientation";
-      EXPECT_TRUE(p.i < f.s.n_local() || p.j < f.s.n_local()) << "a pair of two ghosts";
-      EXPECT_TRUE(listed.insert({f.s.id[p.i], f.s.id[p.j]}).second) << "listed twice";
-    }
-    const auto expected = brute_force(f.s, kSkin);
-    EXPECT_EQ(listed, expected);
-    EXPECT_GT(expected.size(), 1000u) << "too sparse to prove anything";
-    // The storage order (random here) must not matter.
-    if (canonical) {
-      EXPECT_TRUE(partners_met_in_canonical_order(f.s, f.list.pairs()));
-    }
+  Fixture f;
+  f.list.build(f.s, f.grid, f.index, f.walls, 0.0);
+  std::set<std::pair<std::uint64_t, std::uint64_t>> listed;
+  for (const NeighborPair& p : f.list.pairs()) {
+    EXPECT_LT(f.s.id[p.i], f.s.id[p.j]) << "orientation";
+    EXPECT_TRUE(p.i < f.s.n_local() || p.j < f.s.n_local()) << "a pair of two ghosts";
+    EXPECT_TRUE(listed.insert({f.s.id[p.i], f.s.id[p.j]}).second) << "listed twice";
   }
-}
-
-// The check above can fail: the grid's own order does not meet partners in canonical order.
-TEST(NeighborList, ListInGridOrderFailsTheCanonicalCheck) {
-  Fixture f;
-  give_order_keys(f.s);
-  f.list.build(f.s, f.grid, f.index, f.walls, 0.0, false);
-  EXPECT_FALSE(partners_met_in_canonical_order(f.s, f.list.pairs()));
-}
-
-// The canonical order follows the keys, not the ids alone: with the keys reversed each particle
-// meets its partners in another order.
-TEST(NeighborList, CanonicalOrderFollowsTheOrderKeys) {
-  Fixture f;
-  give_order_keys(f.s);
-  f.list.build(f.s, f.grid, f.index, f.walls, 0.0, true);
-  std::vector<std::uint32_t> reversed(f.s.size());
-  for (std::size_t i = 0; i < f.s.size(); ++i) reversed[i] = 1000000 - f.s.order_key[i];
-  f.s.order_key.swap(reversed);
-  EXPECT_FALSE(partners_met_in_canonical_order(f.s, f.list.pairs()));
-  f.list.hand_history_back(f.s);
-  f.list.build(f.s, f.grid, f.index, f.walls, 0.0, true);
-  EXPECT_TRUE(partners_met_in_canonical_order(f.s, f.list.pairs()));
+  const auto expected = brute_force(f.s, kSkin);
+  EXPECT_EQ(listed, expected);
+  EXPECT_GT(expected.size(), 1000u) << "too sparse to prove anything";
 }
 
 // A build is made into the room the last one left (a sixteenth to spare): one with far more
 // pairs, after the particles crowded together, must still list every pair.
 TEST(NeighborList, ABuildWithFarMorePairsThanTheLastListsThemAll) {
   Fixture f;
-  f.list.build(f.s, f.grid, f.index, f.walls, 0.0, false);
+  f.list.build(f.s, f.grid, f.index, f.walls, 0.0);
   const std::size_t before = f.list.pairs().size();
   f.list.hand_history_back(f.s);
   const Vec3 centre = 0.5 * (kLo + kHi);
   for (std::size_t i = 0; i < f.s.size(); ++i) f.s.x[i] = centre + 0.8 * (f.s.x[i] - centre);
-  f.list.build(f.s, f.grid, f.index, f.walls, 0.0, false);
+  f.list.build(f.s, f.grid, f.index, f.walls, 0.0);
   std::set<std::pair<std::uint64_t, std::uint64_t>> listed;
   for (const NeighborPair& p : f.list.pairs()) listed.insert({f.s.id[p.i], f.s.id[p.j]});
   EXPECT_EQ(listed.size(), f.list.pairs().size()) << "a pair listed twice";
@@ -159,7 +108,7 @@ TEST(NeighborList, AListGrowingALittleAtEveryBuildKeepsItsStorage) {
   const Vec3 centre = 0.5 * (kLo + kHi);
   std::vector<std::size_t> pairs, storage_bytes;
   for (int build = 0; build < 6; ++build) {
-    f.list.build(f.s, f.grid, f.index, f.walls, 0.0, false);
+    f.list.build(f.s, f.grid, f.index, f.walls, 0.0);
     pairs.push_back(f.list.pairs().size());
     f.list.hand_history_back(f.s);
     storage_bytes.push_back(f.list.idle_storage().size());
@@ -174,26 +123,23 @@ TEST(NeighborList, AListGrowingALittleAtEveryBuildKeepsItsStorage) {
 }
 
 // A pair of two ghosts is their owners' to evaluate: listed, it would be counted twice. A
-// local's pairs with ghosts are listed like its pairs with locals, in either mode.
+// local's pairs with ghosts are listed like its pairs with locals.
 TEST(NeighborList, ListsNoPairOfTwoGhosts) {
-  for (const bool canonical : {false, true}) {
-    Fixture f;
-    if (canonical) give_order_keys(f.s);
-    f.list.build(f.s, f.grid, f.index, f.walls, 0.0, canonical);
-    const std::size_t n_local = f.s.n_local();
-    std::size_t two_locals = 0, with_a_ghost = 0;
-    for (const NeighborPair& p : f.list.pairs()) {
-      EXPECT_TRUE(p.i < n_local || p.j < n_local) << "two ghosts listed";
-      ++(p.i < n_local && p.j < n_local ? two_locals : with_a_ghost);
-    }
-    EXPECT_GT(two_locals, 100u);
-    EXPECT_GT(with_a_ghost, 100u) << "no pairs with ghosts: the test proves nothing";
+  Fixture f;
+  f.list.build(f.s, f.grid, f.index, f.walls, 0.0);
+  const std::size_t n_local = f.s.n_local();
+  std::size_t two_locals = 0, with_a_ghost = 0;
+  for (const NeighborPair& p : f.list.pairs()) {
+    EXPECT_TRUE(p.i < n_local || p.j < n_local) << "two ghosts listed";
+    ++(p.i < n_local && p.j < n_local ? two_locals : with_a_ghost);
   }
+  EXPECT_GT(two_locals, 100u);
+  EXPECT_GT(with_a_ghost, 100u) << "no pairs with ghosts: the test proves nothing";
 }
 
 TEST(NeighborList, KeepsEveryTouchingPairWhileMovesStayBelowHalfTheSkin) {
   Fixture f;
-  f.list.build(f.s, f.grid, f.index, f.walls, 0.0, false);
+  f.list.build(f.s, f.grid, f.index, f.walls, 0.0);
   const Vec3 x0 = f.s.x[0];
   std::mt19937_64 rng(3);
   std::normal_distribution<double> n(0.0, 1.0);
@@ -238,7 +184,7 @@ TEST(NeighborList, ACommonDriftOutdatesTheListOnlyPastTheWallMargin) {
   Fixture f;
   f.walls = floor_and_side(-2e-3, -2e-3);
   const WallIndex index(f.grid, f.walls, NeighborList::wall_index_reach_m(1.175e-3, kSkin));
-  f.list.build(f.s, f.grid, index, f.walls, 0.0, false);
+  f.list.build(f.s, f.grid, index, f.walls, 0.0);
   // Every particle, ghosts too, drifts by the same 1.4 skins in small steps: no two come
   // closer, and none reaches its margin (at least a skin and a half).
   const Vec3 step = Vec3(1, -1, 1).normalized() * (0.1 * kSkin);
@@ -285,7 +231,7 @@ TEST(NeighborList, ListsEveryContactWhileNotOutdated) {
     CellGrid grid(kLo, kHi, 2.001 * 1.175e-3 + kSkin);
     const WallIndex index(grid, walls, NeighborList::wall_index_reach_m(1.175e-3, kSkin));
     NeighborList list(kSkin);
-    list.build(s, grid, index, walls, 0.0, false);
+    list.build(s, grid, index, walls, 0.0);
     const Vec3 drift = Vec3(u(rng), u(rng), u(rng)).normalized() * (u(rng) + 1) *
                        ((near_walls ? 0.25 : 0.75) * kSkin);
     // Each particle's own move: forwards or backwards along one axis, so that pairs along it
@@ -315,7 +261,7 @@ TEST(NeighborList, ListsEveryContactWhileNotOutdated) {
 // of its pairs touches, and all of them before the list is outdated.
 TEST(NeighborList, EvaluatesEachGapTierFromTheFirstStepItsPairsMightTouch) {
   Fixture f;
-  f.list.build(f.s, f.grid, f.index, f.walls, 0.0, false);
+  f.list.build(f.s, f.grid, f.index, f.walls, 0.0);
   const double tier_m = kSkin / NeighborList::kGapTiers;
   std::set<std::pair<std::uint64_t, std::uint64_t>> active;
   for (const NeighborPair& p : f.list.active_pairs()) active.insert({f.s.id[p.i], f.s.id[p.j]});
@@ -363,7 +309,7 @@ TEST(NeighborList, SpringsGoIntoSlotsAndBackToTheirOwnersUnchanged) {
     }
     f.s.history.set(i, keys, springs);
   }
-  f.list.build(f.s, f.grid, f.index, f.walls, 0.0, false);
+  f.list.build(f.s, f.grid, f.index, f.walls, 0.0);
   for (std::size_t i = 0; i < f.s.size(); ++i) EXPECT_EQ(f.s.history.count(i), 0);
   std::size_t with_spring = 0;
   for (const NeighborPair& p : f.list.pairs()) {
@@ -410,7 +356,7 @@ TEST(NeighborList, AnEndedContactsSlotIsReusedZeroed) {
   const std::vector<PartnerKey> key = {particle_key(partner_id)};
   const std::vector<Vec3> spring = {Vec3(1e-6, 2e-6, 3e-6)};
   f.s.history.set(owner, key, spring);
-  f.list.build(f.s, f.grid, f.index, f.walls, 0.0, false);
+  f.list.build(f.s, f.grid, f.index, f.walls, 0.0);
   const auto held = std::find_if(f.list.pairs().begin(), f.list.pairs().end(),
                                  [](const NeighborPair& p) { return p.slot != kNoSpring; });
   ASSERT_NE(held, f.list.pairs().end());
@@ -446,12 +392,12 @@ TEST(NeighborList, WallCandidatesAreTheWallsWithinRadiusAndHalfTheSkin) {
   CellGrid grid(kLo, kHi, 2.001 * r + kSkin);
   WallIndex index(grid, walls, r + 0.5 * kSkin);
   NeighborList list(kSkin);
-  list.build(s, grid, index, walls, 0.0, false);
+  list.build(s, grid, index, walls, 0.0);
   ASSERT_EQ(list.walls_of(0).size(), 2u);
   EXPECT_EQ(list.walls_of(1).size(), 0u);
   EXPECT_EQ(list.walls_of(2).size(), 0u);
   // A wall gone at the build is not a candidate: walls only ever vanish.
-  list.build(s, grid, index, walls, 1.0, false);
+  list.build(s, grid, index, walls, 1.0);
   ASSERT_EQ(list.walls_of(0).size(), 1u);
   EXPECT_EQ(list.walls_of(0)[0].wall, 0u);
 }

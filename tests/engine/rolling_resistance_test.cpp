@@ -116,12 +116,11 @@ TEST(NeighborListWidth, RollingSpringsGoIntoSlotsAndBack) {
   // Particle 0 owns its contact with 1, particle 1 its contact with 2.
   s.history.set(0, std::vector<PartnerKey>{11}, two_springs(1));
   s.history.set(1, std::vector<PartnerKey>{12}, two_springs(2));
-  s.set_order_keys(true);  // all in one cell: the canonical order is by id
   std::vector<PolygonWall> walls;
   CellGrid grid(Vec3::Zero(), Vec3::Constant(0.02), 2.5e-3);
   WallIndex index(grid, walls, 1.5e-3);
   NeighborList list(0.4e-3, 2);
-  list.build(s, grid, index, walls, 0.0, true);
+  list.build(s, grid, index, walls, 0.0);
   int found = 0;
   for (const NeighborPair& pair : list.pairs()) {
     if (pair.slot == kNoSpring) continue;
@@ -137,7 +136,7 @@ TEST(NeighborListWidth, RollingSpringsGoIntoSlotsAndBack) {
   EXPECT_EQ(s.history.springs(1)[0], two_springs(2)[0]);
   // A list of another width refuses the store.
   NeighborList narrow(0.4e-3, 1);
-  EXPECT_THROW(narrow.build(s, grid, index, walls, 0.0, true), std::logic_error);
+  EXPECT_THROW(narrow.build(s, grid, index, walls, 0.0), std::logic_error);
 }
 
 // Partner keys are 32 bits in memory and 64 in checkpoints (walls tagged with bit 63 there, as
