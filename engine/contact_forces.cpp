@@ -318,14 +318,16 @@ Vec3 on_grid(const ExactSumGrid& grid, const Vec3& t, const PairArrays& a, std::
 }
 // A pack's terms for exact sums: the force on i and the torque terms on i and j, on their
 // grids (the torques only with `round_torques`: with rolling resistance they are rounded once
-// the rolling torque is in), and the lanes whose terms reach the grids' limits.
+// the rolling torque is in), and the lanes whose terms reach the grids' limits. Inlined, as the
+// law is: called, it and add_exact_terms took a tenth of a reproducible window.
 struct ExactPackTerms {
   Lanes3 force, torque_i, torque_j;
   LaneMask force_beyond, torque_beyond;
 };
-ExactPackTerms exact_pack_terms(const ExactPairSums& grids, const Lanes3& f_ij,
-                                const Lanes3& n_x_ft, Lanes arm_i, Lanes arm_j,
-                                bool round_torques) {
+[[gnu::always_inline]] inline ExactPackTerms exact_pack_terms(const ExactPairSums& grids,
+                                                              const Lanes3& f_ij,
+                                                              const Lanes3& n_x_ft, Lanes arm_i,
+                                                              Lanes arm_j, bool round_torques) {
   ExactPackTerms t;
   t.torque_i = -(arm_i * n_x_ft);
   t.torque_j = -(arm_j * n_x_ft);
@@ -340,8 +342,10 @@ ExactPackTerms exact_pack_terms(const ExactPairSums& grids, const Lanes3& f_ij,
 }
 // Adds pair (i, j)'s terms, already on their grids, to the sums of whichever of i and j are
 // local, as the default loop does.
-void add_exact_terms(const PairArrays& a, std::size_t i, std::size_t j, const Vec3& force_term,
-                     const Vec3& torque_i, const Vec3& torque_j, std::int64_t& owned_pairs) {
+[[gnu::always_inline]] inline void add_exact_terms(const PairArrays& a, std::size_t i,
+                                                   std::size_t j, const Vec3& force_term,
+                                                   const Vec3& torque_i, const Vec3& torque_j,
+                                                   std::int64_t& owned_pairs) {
   if (i < a.n_local) {
     a.force[i] += force_term;
     a.torque[i] += torque_i;
