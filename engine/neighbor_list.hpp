@@ -50,7 +50,7 @@ inline constexpr double kBuildPositionRounding = 0x1p-24;
 /// it must (docs/performance_history_17.md). Not every listed pair is tested every
 /// step: the pairs are kept in gap tiers (kGapTiers), and a tier is evaluated from the first
 /// step its pairs might touch, by the same argument, so that the pairs a skin apart are not
-/// tested from the build on (docs/performance.md, nineteenth round). Between builds the tangential
+/// tested from the build on (docs/performance_history_19.md). Between builds the tangential
 /// springs live in its slots: build() takes them from the owners' histories and
 /// store_history() puts them back. A slot holds history_width Vec3s (the tangential spring,
 /// then the rolling spring if the case has one), as the histories' entries do.
