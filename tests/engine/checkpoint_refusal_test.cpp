@@ -98,13 +98,8 @@ TEST(Checkpoint, RefusesAnotherVersion) {
   TempDir dir;
   const fs::path good = dir / "good.h5";
   write_random(good, 11, Layout{});
-  edit_copy(good, dir / "v5.h5", [](hid_t f) {
-    const hid_t a = H5Aopen(f, "version", H5P_DEFAULT);
-    ASSERT_GE(a, 0);
-    const int version = 5;
-    ASSERT_GE(H5Awrite(a, H5T_NATIVE_INT, &version), 0);
-    H5Aclose(a);
-  });
+  edit_copy(good, dir / "v5.h5",
+            [](hid_t f) { rewrite_attribute(f, "version", H5T_NATIVE_INT, int{5}); });
   expect_refused(dir / "v5.h5", "checkpoint version 5, this grainflow reads versions 1 to 4");
 }
 
@@ -198,27 +193,15 @@ TEST(Checkpoint, RefusesInconsistentDatasets) {
   });
   expect_refused(dir / "count.h5", "contact counts add up to");
   // A particle_count attribute that disagrees with the datasets.
-  edit_copy(good, dir / "particle_count.h5", [](hid_t f) {
-    const hid_t a = H5Aopen(f, "particle_count", H5P_DEFAULT);
-    const long long n = 3;
-    H5Awrite(a, H5T_NATIVE_LLONG, &n);
-    H5Aclose(a);
-  });
+  edit_copy(good, dir / "particle_count.h5",
+            [](hid_t f) { rewrite_attribute(f, "particle_count", H5T_NATIVE_LLONG, 3LL); });
   expect_refused(dir / "particle_count.h5", "particle_count");
   // Attributes rewritten through HDF5 (so its own metadata checksums hold): ours must notice.
-  edit_copy(good, dir / "time.h5", [](hid_t f) {
-    const hid_t a = H5Aopen(f, "time_s", H5P_DEFAULT);
-    const double t = 0.5;
-    H5Awrite(a, H5T_NATIVE_DOUBLE, &t);
-    H5Aclose(a);
-  });
+  edit_copy(good, dir / "time.h5",
+            [](hid_t f) { rewrite_attribute(f, "time_s", H5T_NATIVE_DOUBLE, 0.5); });
   expect_refused(dir / "time.h5", "checksum mismatch");
-  edit_copy(good, dir / "friction.h5", [](hid_t f) {
-    const hid_t a = H5Aopen(f, "wall_friction", H5P_DEFAULT);
-    const double mu = 0.5;
-    H5Awrite(a, H5T_NATIVE_DOUBLE, &mu);
-    H5Aclose(a);
-  });
+  edit_copy(good, dir / "friction.h5",
+            [](hid_t f) { rewrite_attribute(f, "wall_friction", H5T_NATIVE_DOUBLE, 0.5); });
   expect_refused(dir / "friction.h5", "checksum mismatch");
 }
 

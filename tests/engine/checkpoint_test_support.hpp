@@ -391,6 +391,16 @@ void edit_copy(const fs::path& from, const fs::path& to, Edit&& edit) {
   MPI_Barrier(MPI_COMM_WORLD);
 }
 
+// Overwrites the root attribute `name` with `value`, stored as HDF5 `type`, through HDF5 itself
+// (so that its own metadata checksums still hold).
+template <class T>
+void rewrite_attribute(hid_t file, const char* name, hid_t type, const T& value) {
+  const hid_t a = H5Aopen(file, name, H5P_DEFAULT);
+  ASSERT_GE(a, 0) << name;
+  EXPECT_GE(H5Awrite(a, type, &value), 0) << name;
+  H5Aclose(a);
+}
+
 // Replaces a dataset by one of `rows` x `columns` values of `type` (zeros).
 inline void replace_dataset(hid_t file, const char* path, hid_t type, hsize_t rows,
                             hsize_t columns) {
