@@ -313,8 +313,8 @@ namespace {
 // One torque term of pair (i, j) on the grid, refused beyond its limit.
 Vec3 on_grid(const ExactSumGrid& grid, const Vec3& t, const PairArrays& a, std::size_t i,
              std::size_t j) {
-  if ((t.cwiseAbs().array() >= grid.limit()).any()) throw_beyond_grid(grid, "N m", a, i, j);
-  return {grid.round(t.x()), grid.round(t.y()), grid.round(t.z())};
+  if (grid.beyond(t)) throw_beyond_grid(grid, "N m", a, i, j);
+  return grid.round(t);
 }
 // A pack's terms for exact sums: the force on i and the torque terms on i and j, on their
 // grids (the torques only with `round_torques`: with rolling resistance they are rounded once

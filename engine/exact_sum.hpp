@@ -35,16 +35,17 @@ class ExactSumGrid {
   double round(double t) const { return (t + shift_) - shift_; }
   Lanes round(Lanes t) const { return (t + shift_) - shift_; }
   Lanes3 round(const Lanes3& t) const { return {round(t.x), round(t.y), round(t.z)}; }
-  /// Lanes where some component is at or beyond the limit (a NaN is not: it propagates to the
-  /// state check, as in default mode).
-  LaneMask beyond(const Lanes3& t) const {
-    const auto out = [&](Lanes c) { return (c >= limit_) | (c <= -limit_); };
-    return out(t.x) | out(t.y) | out(t.z);
-  }
+  Vec3 round(const Vec3& t) const { return {round(t.x()), round(t.y()), round(t.z())}; }
+  /// Lanes (or whether a vector has a component) at or beyond the limit; a NaN is not: it
+  /// propagates to the state check, as in default mode.
+  LaneMask beyond(const Lanes3& t) const { return out(t.x) | out(t.y) | out(t.z); }
+  bool beyond(const Vec3& t) const { return out(t.x()) || out(t.y()) || out(t.z()); }
   double quantum() const { return quantum_; }
   double limit() const { return limit_; }
 
  private:
+  LaneMask out(Lanes c) const { return (c >= limit_) | (c <= -limit_); }
+  bool out(double c) const { return c >= limit_ || c <= -limit_; }
   static constexpr int kLimitBits = 46;  // limit = 2^46 q: 128 terms stay below 2^53 q
   double limit_ = 0;
   double quantum_ = 0;

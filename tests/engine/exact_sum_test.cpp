@@ -96,6 +96,12 @@ TEST(ExactSumGrid, BeyondFlagsLanesAtTheLimitButNotNaN) {
   EXPECT_NE(beyond[1], 0);
   EXPECT_EQ(beyond[2], 0);
   EXPECT_EQ(beyond[3], 0);
+  // One vector (a rolling contact's torque term) alike.
+  EXPECT_TRUE(grid.beyond(Vec3(0, -grid.limit(), 0)));
+  EXPECT_FALSE(grid.beyond(Vec3(0, 0, std::nextafter(grid.limit(), 0.0))));
+  EXPECT_FALSE(grid.beyond(Vec3(std::nan(""), 0, 0)));
+  EXPECT_EQ(grid.round(Vec3(0.3, -0.7, 1e-15)),
+            Vec3(grid.round(0.3), grid.round(-0.7), grid.round(1e-15)));
 }
 
 // ---------------------------------------------------------------------------------------------
