@@ -126,6 +126,8 @@ std::uint64_t mix(std::uint64_t h, std::int32_t v) {
 // They are derived from the radius and the density now, and not read: the checksum covers
 // them as derived, which are the values those versions stored, to the bit.
 constexpr int kLastVersionWithStoredMass = 3;
+// Files from version 5 on record the radius the run was sized for (max_radius_m).
+constexpr int kFirstVersionWithMaxRadius = 5;
 
 // Files of reproducible runs made before its pair sums were exact also hold particles/order_key
 // (uint32), a field after all the others: checked with them, then dropped, as nothing needs it.
@@ -184,6 +186,7 @@ std::uint64_t meta_hash(const CheckpointMeta& m) {
     h = mix(h, p.rolling_friction);
     h = mix(h, p.wall_pair_rolling_friction);
   }
+  if (m.version >= kFirstVersionWithMaxRadius) h = mix(h, m.max_radius_m.value_or(0.0));
   return h;
 }
 
@@ -238,6 +241,7 @@ void write_meta(hid_t root, const CheckpointMeta& m, std::uint64_t checksum) {
   write_int(root, "particle_count", m.particle_count, H5T_STD_I64LE);
   write_int(root, "ranks", m.ranks, H5T_STD_I32LE);
   if (m.settled_time_s) write_double(root, "settled_time_s", *m.settled_time_s);
+  write_double(root, "max_radius_m", *m.max_radius_m);
   const CheckpointParameters& p = m.parameters;
   write_double(root, "time_step_s", p.time_step_s);
   write_string(root, "integrator", integrator_name(p.integrator));
@@ -286,6 +290,12 @@ CheckpointMeta read_meta(const AttributeReader& r, std::int64_t version) {
     throw Refusal(std::string(kReading) + "attribute 'ranks' is " + std::to_string(ranks));
   m.ranks = static_cast<int>(ranks);
   if (r.exists("settled_time_s")) m.settled_time_s = r.number("settled_time_s");
+  if (version >= kFirstVersionWithMaxRadius) {
+    m.max_radius_m = r.number("max_radius_m");
+    if (!(*m.max_radius_m > 0) || !std::isfinite(*m.max_radius_m))
+      throw Refusal(std::string(kReading) + "attribute 'max_radius_m' is " +
+                    std::to_string(*m.max_radius_m) + ", expected a positive radius in m");
+  }
   CheckpointParameters& p = m.parameters;
   p.time_step_s = r.number("time_step_s");
   const std::string integrator = r.text("integrator");
@@ -447,6 +457,8 @@ void write_checkpoint(const std::filesystem::path& path, CheckpointMeta meta,
   const Rows springs{sum_all(m_local, comm), offset_of(m_local, comm), m_local};
 
   meta.version = kCheckpointVersion;
+  if (!(meta.max_radius_m.value_or(0) > 0))
+    throw std::logic_error("write_checkpoint: CheckpointMeta without the run's max_radius_m");
   meta.particle_count = static_cast<std::int64_t>(particles.total);
   meta.ranks = size_of(comm);
   // HDF5 takes one rank's attribute values: they must be everyone's.

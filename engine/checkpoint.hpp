@@ -15,12 +15,13 @@
 namespace grainflow {
 
 /// Bumped whenever the file layout changes; other versions are refused, never guessed at.
-inline constexpr int kCheckpointVersion = 4;
+inline constexpr int kCheckpointVersion = 5;
 /// Version 1 had no contact-model attributes: it is read as the tangential "history" model with
 /// the particle-wall pair at the mean of the two materials, what grainflow then always ran.
 /// Versions 1 and 2 had no rolling resistance: they are read as rolling "none".
 /// Versions 1 to 3 stored particles/mass and particles/inertia; they are derived now (checksum
 /// included: engine/checkpoint.cpp, kLastVersionWithStoredMass).
+/// Versions 1 to 4 had no max_radius_m: a restart from one sizes its grid from the case.
 inline constexpr int kOldestReadableCheckpointVersion = 1;
 
 /// The case values that the stored state depends on: a restart under different ones would
@@ -56,6 +57,9 @@ struct CheckpointMeta {
   std::int64_t particle_count = 0;       ///< total over ranks; set by write_checkpoint
   int ranks = 0;                         ///< ranks that wrote it; set by write_checkpoint
   std::optional<double> settled_time_s;  ///< when filling ended (absent: not filled yet)
+  /// The largest radius the run sized its contact cells, skin and exact sums for (absent in
+  /// files before version 5); a restart keeps it (Simulation's SavedRun).
+  std::optional<double> max_radius_m;
   CheckpointParameters parameters;
 };
 

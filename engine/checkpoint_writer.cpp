@@ -17,6 +17,7 @@ void save_checkpoint(const std::filesystem::path& file, const SimulationView& vi
   meta.step = view.step;
   meta.time_s = view.time_s;
   meta.settled_time_s = settled_time_s;
+  meta.max_radius_m = view.max_radius_m;
   meta.parameters = parameters_of(view.config);
   if (view.store_history) view.store_history();
   write_checkpoint(file, std::move(meta), view.particles, view.comm);

@@ -38,6 +38,7 @@ struct SimulationView {
   std::optional<double> gate_open_time_s;
   ExchangeTraffic traffic;   ///< this rank's messages sent so far
   std::int64_t list_builds;  ///< neighbour-list builds so far (the same on every rank)
+  double max_radius_m;       ///< the largest radius the contact grid is sized for (all ranks)
 };
 
 /// Hooks called by the time loop on every rank; an observer chooses its own cadence.

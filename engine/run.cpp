@@ -90,7 +90,8 @@ Start restart_simulation(const CaseConfig& config, Saved saved, MPI_Comm comm) {
     throw InputError(file.string() + ": the checkpoint is of a filled bed (settled at t = " +
                      std::to_string(*meta.settled_time_s) + " s), but " + config.source_path +
                      " has no [filling] table to say when its gate opens");
-  return {std::make_unique<Simulation>(config, std::move(saved.locals), meta.step, comm),
+  return {std::make_unique<Simulation>(config, std::move(saved.locals),
+                                       SavedRun{meta.step, meta.max_radius_m}, comm),
           meta.settled_time_s, file};
 }
 

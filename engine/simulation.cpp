@@ -28,9 +28,11 @@ double thread_cpu_time_s() {
   return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
-// The largest radius anywhere: the case's largest diameter, or the largest particle given.
-double global_max_radius(const CaseConfig& c, const ParticleStore& locals, MPI_Comm comm) {
-  double local = 0.5 * c.particles.diameter_max_m;
+// The largest radius anywhere: the case's largest diameter (or, continuing a saved run, the one
+// it was sized for), or the largest particle given.
+double global_max_radius(const CaseConfig& c, const ParticleStore& locals,
+                         std::optional<double> saved_m, MPI_Comm comm) {
+  double local = saved_m.value_or(0.5 * c.particles.diameter_max_m);
   for (std::size_t i = 0; i < locals.n_local(); ++i) local = std::max(local, locals.radius[i]);
   double r = 0;
   MPI_Allreduce(&local, &r, 1, MPI_DOUBLE, MPI_MAX, comm);
@@ -95,22 +97,22 @@ double max_radius(const std::vector<ParticleSpec>& particles) {
 
 Simulation::Simulation(const CaseConfig& config, const std::vector<ParticleSpec>& particles,
                        MPI_Comm comm)
-    : Simulation(config, store_of(config, particles), 0, false, comm) {}
+    : Simulation(config, store_of(config, particles), SavedRun{}, false, comm) {}
 
 Simulation::Simulation(const CaseConfig& config, std::vector<ParticleSpec>&& particles,
                        MPI_Comm comm)
-    : Simulation(config, store_of(config, std::move(particles)), 0, false, comm) {}
+    : Simulation(config, store_of(config, std::move(particles)), SavedRun{}, false, comm) {}
 
-Simulation::Simulation(const CaseConfig& config, ParticleStore locals, std::int64_t step,
+Simulation::Simulation(const CaseConfig& config, ParticleStore locals, SavedRun saved,
                        MPI_Comm comm)
-    : Simulation(config, std::move(locals), step, true, comm) {}
+    : Simulation(config, std::move(locals), saved, true, comm) {}
 
-Simulation::Simulation(const CaseConfig& config, ParticleStore locals, std::int64_t step,
+Simulation::Simulation(const CaseConfig& config, ParticleStore locals, SavedRun saved,
                        bool restarted, MPI_Comm comm)
     : config_(config),
       comm_(comm),
       dt_s_(config.time_step_s),
-      max_radius_m_(global_max_radius(config, locals, comm)),
+      max_radius_m_(global_max_radius(config, locals, saved.max_radius_m, comm)),
       cell_size_m_(contact_cell_size_m(max_radius_m_) + skin_of(config, max_radius_m_)),
       decomposition_(config.domain_min, config.domain_max,
                      rank_grid(config, size_of(comm), cell_size_m_), cell_size_m_, rank_of(comm)),
@@ -124,9 +126,9 @@ Simulation::Simulation(const CaseConfig& config, ParticleStore locals, std::int6
       exchange_(comm),
       balancer_(config.decomposition, comm),
       memory_peak_(comm),
-      step_(step),
-      time_s_(static_cast<double>(step) * config.time_step_s),
-      last_resort_step_(step - kResortInterval),  // the first build sorts
+      step_(saved.step),
+      time_s_(static_cast<double>(saved.step) * config.time_step_s),
+      last_resort_step_(saved.step - kResortInterval),  // the first build sorts
       restarted_(restarted) {
   if (store_.n_ghost() != 0) throw std::logic_error("Simulation: initial particles with ghosts");
   store_.set_gear_derivatives(config.integrator == IntegratorKind::kGear5);
@@ -474,7 +476,8 @@ SimulationView Simulation::view() const {
                         [this] { store_history(); },
                         gate_open_time_s_,
                         exchange_.traffic(),
-                        list_builds()};
+                        list_builds(),
+                        max_radius_m_};
 }
 
 double Simulation::kinetic_energy_j() const {

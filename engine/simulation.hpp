@@ -28,6 +28,13 @@
 
 namespace grainflow {
 
+/// Where a saved run stands: its step, and the largest radius it sized its contact grid for
+/// (absent in checkpoints before version 5: then the case's, as at a start).
+struct SavedRun {
+  std::int64_t step = 0;
+  std::optional<double> max_radius_m;
+};
+
 /// One rank's part of a simulation of a case: its box, its particles, the walls, the contact
 /// grid and the integrator. Every rank constructs one and calls the same methods.
 class Simulation {
@@ -39,10 +46,12 @@ class Simulation {
   /// The same, freeing `particles` once they are in the store (before any message).
   Simulation(const CaseConfig& config, std::vector<ParticleSpec>&& particles, MPI_Comm comm);
   /// Continues a saved run: `locals` are this rank's share of a checkpoint's particles with
-  /// their full integrator state and contact history, at step `step`. The initial force
-  /// evaluation is skipped (re-evaluating would advance the springs of the saved state), so the
-  /// run continues bit for bit as the uninterrupted one would in reproducible mode. Collective.
-  Simulation(const CaseConfig& config, ParticleStore locals, std::int64_t step, MPI_Comm comm);
+  /// their full integrator state and contact history, at `saved.step`. The initial force
+  /// evaluation is skipped (re-evaluating would advance the springs of the saved state), and
+  /// the contact grid keeps the saved run's size (a restart adds no particles, so the case's
+  /// diameter_max no longer applies), so the run continues bit for bit as the uninterrupted
+  /// one would in reproducible mode. Collective.
+  Simulation(const CaseConfig& config, ParticleStore locals, SavedRun saved, MPI_Comm comm);
   // The force kernels hold references to the walls and the wall index inside.
   Simulation(const Simulation&) = delete;
   Simulation& operator=(const Simulation&) = delete;
@@ -110,7 +119,7 @@ class Simulation {
   static constexpr int kResortInterval = 1000;
 
  private:
-  Simulation(const CaseConfig& config, ParticleStore locals, std::int64_t step, bool restarted,
+  Simulation(const CaseConfig& config, ParticleStore locals, SavedRun saved, bool restarted,
              MPI_Comm comm);
   void place_initial_planes();
   bool rebuild_due(const Displacements& moved);

@@ -1,8 +1,13 @@
 // Checkpoints under mpirun that must be refused, with InputError naming the file and the same
 // message on every rank, leaving the store empty: missing, foreign, truncated and damaged files
 // (a flipped bit in any dataset), inconsistent datasets, another version. And older files that
-// must still be read: format version 1, and reproducible runs' files with order keys.
+// must still be read: format version 1, reproducible runs' files with order keys, and files
+// without the run's radius (before version 5), which restart sized by their case.
+#include <limits>
+#include <string>
+
 #include "checkpoint_test_support.hpp"
+#include "engine/simulation.hpp"
 
 namespace grainflow {
 namespace {
@@ -98,9 +103,12 @@ TEST(Checkpoint, RefusesAnotherVersion) {
   TempDir dir;
   const fs::path good = dir / "good.h5";
   write_random(good, 11, Layout{});
-  edit_copy(good, dir / "v5.h5",
-            [](hid_t f) { rewrite_attribute(f, "version", H5T_NATIVE_INT, int{5}); });
-  expect_refused(dir / "v5.h5", "checkpoint version 5, this grainflow reads versions 1 to 4");
+  const int next = kCheckpointVersion + 1;
+  edit_copy(good, dir / "next.h5",
+            [next](hid_t f) { rewrite_attribute(f, "version", H5T_NATIVE_INT, next); });
+  expect_refused(dir / "next.h5", "checkpoint version " + std::to_string(next) +
+                                      ", this grainflow reads versions 1 to " +
+                                      std::to_string(kCheckpointVersion));
 }
 
 // A file of format version 1, written before checkpoints recorded the contact model and while
@@ -157,6 +165,22 @@ TEST(Checkpoint, ReadsAndDropsTheOrderKeysOfOlderReproducibleRuns) {
   expect_refused(dir / "no_keys.h5", "checksum mismatch");
 }
 
+// Files before version 5 do not record the radius their run was sized for: a restart from one
+// sizes its contact grid from the case, as the run that wrote it did, and runs on.
+TEST(Checkpoint, RestartsAFileWithoutItsRadiusAsSizedByTheCase) {
+  const fs::path dir = fs::path(GRAINFLOW_TEST_DATA) / "checkpoints";
+  const CaseConfig c = read_case_file(dir / "order_keys_case.toml");
+  ParticleStore s;
+  const CheckpointMeta meta = read_checkpoint(dir / "order_keys.h5", s, MPI_COMM_WORLD);
+  EXPECT_EQ(meta.version, 4);
+  EXPECT_FALSE(meta.max_radius_m.has_value());
+  Simulation sim(c, std::move(s), SavedRun{meta.step, meta.max_radius_m}, MPI_COMM_WORLD);
+  EXPECT_EQ(sim.view().max_radius_m, 0.5 * c.particles.diameter_max_m);
+  for (int k = 0; k < 20; ++k) sim.step();
+  EXPECT_EQ(sim.step_count(), meta.step + 20);
+  EXPECT_EQ(sim.particle_count(), 60);
+}
+
 TEST(Checkpoint, RefusesInconsistentDatasets) {
   TempDir dir;
   const fs::path good = dir / "good.h5";
@@ -196,6 +220,16 @@ TEST(Checkpoint, RefusesInconsistentDatasets) {
   edit_copy(good, dir / "particle_count.h5",
             [](hid_t f) { rewrite_attribute(f, "particle_count", H5T_NATIVE_LLONG, 3LL); });
   expect_refused(dir / "particle_count.h5", "particle_count");
+  // The radius the run was sized for must be there, and a radius.
+  edit_copy(good, dir / "no_radius.h5",
+            [](hid_t f) { ASSERT_GE(H5Adelete(f, "max_radius_m"), 0); });
+  expect_refused(dir / "no_radius.h5", "no attribute 'max_radius_m'");
+  for (const double bad : {0.0, -1.0e-3, std::numeric_limits<double>::quiet_NaN(),
+                           std::numeric_limits<double>::infinity()}) {
+    edit_copy(good, dir / "bad_radius.h5",
+              [bad](hid_t f) { rewrite_attribute(f, "max_radius_m", H5T_NATIVE_DOUBLE, bad); });
+    expect_refused(dir / "bad_radius.h5", "attribute 'max_radius_m' is");
+  }
   // Attributes rewritten through HDF5 (so its own metadata checksums hold): ours must notice.
   edit_copy(good, dir / "time.h5",
             [](hid_t f) { rewrite_attribute(f, "time_s", H5T_NATIVE_DOUBLE, 0.5); });

@@ -167,6 +167,7 @@ inline CheckpointMeta test_meta(std::uint64_t seed) {
   m.step = 1234567890123 + static_cast<std::int64_t>(seed);
   m.time_s = 0.1 + 1.0e-17 * static_cast<double>(seed);
   if (seed % 2) m.settled_time_s = 0.0625 + static_cast<double>(seed);
+  m.max_radius_m = 1.1e-3 + 1.0e-7 * static_cast<double>(seed);
   m.parameters = parameters_of(testing::checkpoint_test_config(seed));
   return m;
 }
@@ -244,6 +245,10 @@ inline std::string meta_difference(const CheckpointMeta& got, const CheckpointMe
     d += " settled_time_s presence";
   else if (got.settled_time_s)
     num("settled_time_s", *got.settled_time_s, *want.settled_time_s);
+  if (got.max_radius_m.has_value() != want.max_radius_m.has_value())
+    d += " max_radius_m presence";
+  else if (got.max_radius_m)
+    num("max_radius_m", *got.max_radius_m, *want.max_radius_m);
   const CheckpointParameters& p = got.parameters;
   const CheckpointParameters& q = want.parameters;
   num("time_step_s", p.time_step_s, q.time_step_s);

@@ -49,7 +49,8 @@ struct Fixture {
                           {},
                           std::nullopt,
                           traffic_at(step),
-                          step / 5};
+                          step / 5,
+                          1.0e-3};
   }
 
   /// Sent traffic growing by 2 messages and 100 bytes a step (updates) plus a migration at

@@ -97,7 +97,8 @@ struct World {
                           {},
                           std::nullopt,
                           ExchangeTraffic{},
-                          0};
+                          0,
+                          1.0e-3};
   }
 
   /// on_start at step 0, on_step for 1..steps, then on_finish.

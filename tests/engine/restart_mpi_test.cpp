@@ -192,7 +192,8 @@ class RestartOf : public ::testing::Test {
   }
   // From the world's rank count down to 1: the restored state is the saved one, and the run
   // continued from it ends as the uninterrupted run did, bit for bit.
-  static void expect_continues_bit_identically_on_every_rank_count() {
+  static void expect_continues_bit_identically_on_every_rank_count(
+      const CaseConfig& continued_under = config()) {
     const int world = size_of(MPI_COMM_WORLD);
     for (int ranks = world; ranks >= 1; --ranks) {
       SCOPED_TRACE(std::to_string(ranks) + " ranks continuing");
@@ -201,7 +202,8 @@ class RestartOf : public ::testing::Test {
         ParticleStore locals;
         const CheckpointMeta meta = read_checkpoint(*file_, locals, sub);
         EXPECT_EQ(locals.history.width(), kRolling ? 2 : 1);
-        Simulation sim(config(), std::move(locals), meta.step, sub);
+        Simulation sim(continued_under, std::move(locals), SavedRun{meta.step, meta.max_radius_m},
+                       sub);
         const State restored = gather_state(sim.particles(), sub);
         for (int s = 0; s < kStepsAfter; ++s) sim.step();
         const State end = gather_state(sim.particles(), sub);
@@ -238,7 +240,7 @@ TEST_F(Restart, RestoresEveryParticleWithLayerStateAndHistoryOnAnyRankCount) {
     if (sub != MPI_COMM_NULL) {
       ParticleStore locals;
       const CheckpointMeta meta = read_checkpoint(*file_, locals, sub);
-      Simulation sim(config(), std::move(locals), meta.step, sub);
+      Simulation sim(config(), std::move(locals), SavedRun{meta.step, meta.max_radius_m}, sub);
       EXPECT_EQ(sim.step_count(), kStepsBefore);
       const State restored = gather_state(sim.particles(), sub);
       if (rank_of(sub) == 0) {
@@ -253,6 +255,15 @@ TEST_F(Restart, RestoresEveryParticleWithLayerStateAndHistoryOnAnyRankCount) {
 
 TEST_F(Restart, ContinuesBitIdenticallyToTheUninterruptedRunOnAnyRankCount) {
   expect_continues_bit_identically_on_every_rank_count();
+}
+
+// A restart adds no particles, so it keeps the contact grid its run was sized for: under a case
+// whose particles.diameter_max is twice the saved run's, which alone would double the contact
+// cells and make the exact sums' grid four times coarser, it still continues bit for bit.
+TEST_F(Restart, KeepsTheSavedRunsGridUnderAnotherDiameterMax) {
+  CaseConfig larger = config();
+  larger.particles.diameter_max_m *= 2;
+  expect_continues_bit_identically_on_every_rank_count(larger);
 }
 
 // The uninterrupted run really changed the state after the checkpoint, so the comparison above
