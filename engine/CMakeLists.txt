@@ -7,6 +7,8 @@ add_library(grainflow_engine
   case_text_limits.cpp
   cell_grid.cpp
   checkpoint.cpp
+  checkpoint_attributes.cpp
+  checkpoint_checksum.cpp
   checkpoint_compatibility.cpp
   checkpoint_series.cpp
   checkpoint_writer.cpp

@@ -16,13 +16,18 @@ namespace grainflow {
 
 /// Bumped whenever the file layout changes; other versions are refused, never guessed at.
 inline constexpr int kCheckpointVersion = 5;
+inline constexpr int kOldestReadableCheckpointVersion = 1;
 /// Version 1 had no contact-model attributes: it is read as the tangential "history" model with
 /// the particle-wall pair at the mean of the two materials, what grainflow then always ran.
+inline constexpr int kFirstVersionWithContactModel = 2;
 /// Versions 1 and 2 had no rolling resistance: they are read as rolling "none".
-/// Versions 1 to 3 stored particles/mass and particles/inertia; they are derived now (checksum
-/// included: engine/checkpoint.cpp, kLastVersionWithStoredMass).
+inline constexpr int kFirstVersionWithRolling = 3;
+/// Versions 1 to 3 stored particles/mass and particles/inertia, after the radius. They are
+/// derived from the radius and the density now, and not read: the checksum covers them as
+/// derived, which are the values those versions stored, to the bit.
+inline constexpr int kLastVersionWithStoredMass = 3;
 /// Versions 1 to 4 had no max_radius_m: a restart from one sizes its grid from the case.
-inline constexpr int kOldestReadableCheckpointVersion = 1;
+inline constexpr int kFirstVersionWithMaxRadius = 5;
 
 /// The case values that the stored state depends on: a restart under different ones would
 /// continue another simulation than the one that was saved.
