@@ -417,8 +417,8 @@ void write_summary_json(const RunSummary& s, const std::filesystem::path& file) 
   // Written whole or reported: a full disk must not leave an empty summary behind a run that
   // says it is done.
   const std::string text = out.str();
+  errno = 0;  // before the open, so that its reason is the one reported
   std::FILE* f = std::fopen(file.c_str(), "w");
-  errno = 0;
   bool ok = f && std::fwrite(text.data(), 1, text.size(), f) == text.size();
   const int write_errno = errno;
   if (f && std::fclose(f) != 0) ok = false;

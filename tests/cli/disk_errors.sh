@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Failed writes stop a 2-rank run on every rank with exit code 1 and one message naming the
 # file, and never crash or hang: diagnostics.csv and summary.json on a full device (/dev/full),
-# and a checkpoint on a full file system (a small tmpfs, skipped with a reason where the test
+# summary.json that cannot be opened, and a checkpoint on a full file system (a small tmpfs, skipped with a reason where the test
 # cannot mount one). Usage: disk_errors.sh GRAINFLOW MPIEXEC CASE OUT
 set -u
 grainflow=$1 mpiexec=$2 case_file=$3 out=$4
@@ -30,6 +30,12 @@ expect_failure csv diagnostics.csv
 mkdir -p "$out/summary" && ln -s /dev/full "$out/summary/summary.json"
 run summary "$out/summary"
 expect_failure summary summary.json
+# summary.json that cannot be opened (a directory in its place): the open's own reason.
+mkdir -p "$out/summary_dir/summary.json"
+run summary_dir "$out/summary_dir"
+expect_failure summary_dir summary.json
+grep -q "summary.json: Is a directory" "$out/summary_dir.log" ||
+  fail "summary_dir: the message does not give the open's reason: $(grep -m1 cannot "$out/summary_dir.log")"
 
 # A checkpoint on a full file system.
 mnt="$out/full"
