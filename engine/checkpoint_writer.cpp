@@ -40,7 +40,7 @@ void CheckpointWriter::on_finish(const SimulationView& v) {
 
 std::filesystem::path CheckpointWriter::save(const SimulationView& v) {
   if (written_step_ == v.step) return written_;
-  const std::filesystem::path file = checkpoint_file(dir_, v.step, keep_.has_value());
+  std::filesystem::path file = checkpoint_file(dir_, v.step, keep_.has_value());
   save_checkpoint(file, v, settled_time_s_);
   written_step_ = v.step;
   written_ = file;

@@ -50,6 +50,9 @@ class ContactForces {
   ContactForces(HertzMindlin particle_law, HertzMindlin wall_law, Vec3 gravity,
                 const std::vector<PolygonWall>& walls,
                 std::optional<ExactPairSums> exact_sums = std::nullopt);
+  // It refers to the walls its owner keeps: a copy would outlive them unnoticed.
+  ContactForces(const ContactForces&) = delete;
+  ContactForces& operator=(const ContactForces&) = delete;
 
   /// The locals' force and torque sums: gravity, the walls, then the list's pairs (those with a
   /// ghost read its updated x, v, w); with exact sums the pairs first, then gravity and walls.

@@ -5,6 +5,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <new>
 
 namespace grainflow {
@@ -24,6 +25,10 @@ struct LargePageAllocator {
   explicit LargePageAllocator(const LargePageAllocator<U>&) {}
 
   T* allocate(std::size_t n) {
+    // As std::allocator: a count whose bytes do not fit (nor the 2 MB added below) is refused,
+    // never wrapped into a small block.
+    if (n > (std::numeric_limits<std::size_t>::max() - kHugePageBytes) / sizeof(T))
+      throw std::bad_array_new_length();
     const std::size_t bytes = n * sizeof(T);
     if (bytes < kMappedFromBytes) return static_cast<T*>(::operator new(bytes));
     // Only the aligned 2 MB ranges of a mapping can be huge pages, and mmap aligns to 4 kB:

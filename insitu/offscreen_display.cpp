@@ -120,7 +120,7 @@ Started start_xvfb(const std::filesystem::path& xvfb, std::array<int, 2> screen,
     close_from(3);
     if (server > 0) {
       const int alive = open(fifo.c_str(), O_RDONLY);  // waits for the first rank
-      char byte;
+      char byte = 0;
       while (alive >= 0) {
         const ssize_t n = read(alive, &byte, 1);
         if (n == 0 || (n < 0 && errno != EINTR)) break;  // every rank of the node has exited
