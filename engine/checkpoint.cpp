@@ -485,12 +485,14 @@ CheckpointMeta read_checkpoint(const std::filesystem::path& path, ParticleStore&
     OpenCheckpoint file;
     refuse(attempt_together([&] { open_checkpoint(file, source, loaded, comm); }, comm));
     meta = file.meta;
-    loaded.reserve(file.particles.count);  // exactly: one rank's share may be all it ever holds
-    loaded.append_locals(file.particles.count);
     Hid dxpl;
-    std::vector<std::uint8_t> counts(file.particles.count);
+    std::vector<std::uint8_t> counts;
     refuse(attempt_together(
         [&] {
+          // Inside the agreed attempt: a share too large for memory is refused on every rank.
+          loaded.reserve(file.particles.count);  // exactly: the share may be all it ever holds
+          loaded.append_locals(file.particles.count);
+          counts.resize(file.particles.count);
           dxpl = collective_transfer(kReading);
           read_rows(file.counts_set.get(), "contacts/count", counts.data(), file.particles,
                     dxpl.get());

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -373,6 +374,15 @@ inline Hid open_dataset(hid_t file, const std::string& path, hsize_t rows) {
   if (dims != expected)
     throw Refusal(std::string(kReading) + path + " has shape " + dims_text(dims) + ", expected " +
                   dims_text(expected));
+  // Every row is written, contiguous and unfiltered, so the storage holds them all. A dataset
+  // declared larger than its storage (never written: reads return fill values) would have the
+  // reader allocate for rows that are not in the file.
+  const hsize_t row_bytes = Stored<T>::kColumns * H5Tget_size(Stored<T>::file());
+  const hsize_t stored = H5Dget_storage_size(dataset.get());
+  if (rows > std::numeric_limits<hsize_t>::max() / row_bytes || stored != rows * row_bytes)
+    throw Refusal(std::string(kReading) + path + " stores " + std::to_string(stored) +
+                  " bytes, its " + std::to_string(rows) + " rows need " + std::to_string(rows) +
+                  " x " + std::to_string(row_bytes));
   return dataset;
 }
 

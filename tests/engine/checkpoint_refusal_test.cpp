@@ -206,6 +206,14 @@ TEST(Checkpoint, RefusesInconsistentDatasets) {
   expect_refused(dir / "no_spring.h5", "no dataset contacts/spring");
   edit_copy(good, dir / "no_step.h5", [](hid_t f) { ASSERT_GE(H5Adelete(f, "step"), 0); });
   expect_refused(dir / "no_step.h5", "no attribute 'step'");
+  // Datasets declared far larger than the file (never written: a read would return fill
+  // values), with a particle_count to match: refused before anything is allocated for them.
+  edit_copy(good, dir / "declared_only.h5", [](hid_t f) {
+    constexpr hsize_t kRows = 1'000'000'000'000;
+    replace_dataset(f, "particles/id", H5T_STD_U64LE, kRows, 1);
+    rewrite_attribute(f, "particle_count", H5T_NATIVE_LLONG, static_cast<long long>(kRows));
+  });
+  expect_refused(dir / "declared_only.h5", "particles/id stores 0 bytes");
   // One more contact counted than there are springs.
   edit_copy(good, dir / "count.h5", [](hid_t f) {
     const hid_t d = H5Dopen2(f, "contacts/count", H5P_DEFAULT);
