@@ -587,12 +587,16 @@ toml::value parse_file(const std::filesystem::path& path, const std::string& fil
 std::optional<std::string> polygon_defect(const std::vector<Vec3>& v) {
   const std::size_t n = v.size();
   if (n < 3) return "has " + std::to_string(n) + " vertices, at least 3 are needed";
+  const auto vertex = [](std::size_t k) { return "vertices[" + std::to_string(k) + "]"; };
+  // The tests below compare with NaN as false: a vertex at infinity would pass them all.
+  for (std::size_t k = 0; k < n; ++k)
+    if (!v[k].allFinite()) return "has a vertex that is not a finite point: " + vertex(k);
   Vec3 centre = Vec3::Zero();
   for (const Vec3& p : v) centre += p;
   centre /= static_cast<double>(n);
   double size = 0;
   for (const Vec3& p : v) size = std::max(size, (p - centre).norm());
-  const auto vertex = [](std::size_t k) { return "vertices[" + std::to_string(k) + "]"; };
+  if (!std::isfinite(size * size)) return "is too large to measure in double precision";
 
   // Tolerances scale with the polygon, so millimetre and metre walls are judged alike.
   for (std::size_t k = 0; k < n; ++k) {

@@ -12,6 +12,7 @@
 #include <iterator>
 #include <utility>
 
+#include "engine/case_fields.hpp"
 #include "engine/case_reader.hpp"
 #include "engine/errors.hpp"
 
@@ -187,7 +188,12 @@ std::vector<WallConfig> read_ascii_stl(const std::string& path, const std::strin
           in.fail(vertex.line, "facet " + std::to_string(facet) + " (line " +
                                    std::to_string(t.line) +
                                    ") has more than 3 vertices; only triangles are STL facets");
-        vertices.push_back(scale * in.point("vertex"));
+        const Vec3 scaled = scale * in.point("vertex");
+        // Each number is finite, but scaled it may not be: a wall at infinity is no wall.
+        if (!scaled.allFinite())
+          in.fail(vertex.line, "vertex times scale " + case_fields::num(scale) +
+                                   " is beyond the range of a double");
+        vertices.push_back(scaled);
       }
       if (vertices.size() != 3) {
         const Token& after = in.peek("\"vertex\" or \"endloop\"");

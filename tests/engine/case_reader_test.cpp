@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <numbers>
 #include <stdexcept>
 #include <string>
@@ -771,6 +772,19 @@ TEST(PolygonDefect, AcceptsConvexPlanarPolygonsOfAnySize) {
   EXPECT_FALSE(polygon_defect(hexagon).has_value());
   std::reverse(hexagon.begin(), hexagon.end());  // either winding
   EXPECT_FALSE(polygon_defect(hexagon).has_value());
+}
+
+// NaN compares false, so a vertex at infinity (whose centre is infinite too) would slip through
+// every test below it; and a polygon whose size squared overflows cannot be judged.
+TEST(PolygonDefect, RefusesVerticesThatAreNotFinitePointsAndPolygonsTooLargeToMeasure) {
+  const double inf = std::numeric_limits<double>::infinity();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(polygon_defect({{0, 0, 0}, {inf, 0, 0}, {0, 1, 0}}),
+            "has a vertex that is not a finite point: vertices[1]");
+  EXPECT_EQ(polygon_defect({{0, 0, 0}, {1, 0, 0}, {0, nan, 0}}),
+            "has a vertex that is not a finite point: vertices[2]");
+  EXPECT_EQ(polygon_defect({{0, 0, 0}, {1e300, 0, 0}, {0, 1e300, 0}}),
+            "is too large to measure in double precision");
 }
 
 TEST(PolygonDefect, RefusesAStarThatTurnsTheSameWayEverywhere) {

@@ -96,6 +96,19 @@ TEST_F(StlTest, ScaleMultipliesEveryCoordinate) {
   EXPECT_FALSE(walls[0].remove_at_s);
 }
 
+// Every number of the file is finite, but 1e300 m scaled by 1e10 is not: refused with the line.
+TEST_F(StlTest, RefusesAVertexThatTheScaleCarriesBeyondADouble) {
+  const std::string path = write(
+      "far.stl", "solid far\n" + facet("1e300 0 0", "1e300 1 0", "1e300 0 1") + "endsolid far\n");
+  std::string message;
+  try {
+    read_ascii_stl(path, "far", std::nullopt, 1e10);
+  } catch (const InputError& e) {
+    message = e.what();
+  }
+  EXPECT_EQ(message, path + ":4: vertex times scale 1e+10 is beyond the range of a double");
+}
+
 TEST_F(StlTest, SkipsAndCountsZeroAreaFacetsKeepingFileIndices) {
   const std::string path =
       write("degenerate.stl", "solid d\n" + facet("0 0 0", "1 0 0", "0 1 0") +
