@@ -162,7 +162,22 @@ struct CatalystAdaptor::Impl {
   ~Impl() { finish(); }
 
   void start();
+  /// The pipelines' scripts, each checked on every rank; InputError on all for a missing one.
+  void resolve_pipelines();
+  /// ParaView Catalyst and its Python, with the scripts' environment set.
+  void start_catalyst();
+  /// Each script checked for syntax and loaded; the first failure stops every rank.
+  void load_pipelines();
   void output(const SimulationView& v, bool force);
+  /// Collective: every rank's box and load since the last output (which starts a new window).
+  std::vector<RankLoad> gather_loads(const SimulationView& v);
+  /// The data description of the channels (particles, boxes, walls) for the pipelines.
+  vtkSmartPointer<vtkCPDataDescription> describe(const SimulationView& v, bool force,
+                                                 const ParticleTotals& totals,
+                                                 const std::vector<RankLoad>& loads);
+  /// Collective: runs each pipeline that asks for this step, one by one, stops every rank if
+  /// one failed anywhere, and adds to each pipeline's timings.
+  void run_pipelines(const SimulationView& v, vtkCPDataDescription* description, bool force);
   CallFailure finalize_catalyst();
   void finish();
   void report(double movies_s, const std::vector<std::string>& movie_lines);
@@ -233,6 +248,20 @@ void CatalystAdaptor::Impl::fail_together(const CallFailure& mine, const std::st
 
 void CatalystAdaptor::Impl::start() {
   // Pipelines first: a missing script is reported before anything is started.
+  resolve_pipelines();
+  display = std::make_unique<OffscreenDisplay>(GRAINFLOW_RENDER_BACKEND, insitu.image_size, out,
+                                               context(), comm);
+  if (rank == 0) {
+    log << "in-situ: ParaView Catalyst (legacy API), rendering via " << display->description()
+        << "; output in " << (out / "images").string() << " and " << (out / "extracts").string()
+        << std::endl;
+  }
+  start_catalyst();
+  load_pipelines();
+  setup_s = wall_time_s() - created_s;
+}
+
+void CatalystAdaptor::Impl::resolve_pipelines() {
   for (const std::string& name : insitu.pipelines) {
     PipelineRun p;
     const bool builtin =
@@ -262,14 +291,9 @@ void CatalystAdaptor::Impl::start() {
                                 : std::string()) +
                      ": no such file (on rank 0 or another rank)");
   }
+}
 
-  display = std::make_unique<OffscreenDisplay>(GRAINFLOW_RENDER_BACKEND, insitu.image_size, out,
-                                               context(), comm);
-  if (rank == 0) {
-    log << "in-situ: ParaView Catalyst (legacy API), rendering via " << display->description()
-        << "; output in " << (out / "images").string() << " and " << (out / "extracts").string()
-        << std::endl;
-  }
+void CatalystAdaptor::Impl::start_catalyst() {
   // The scripts learn where to write and how large through the environment, set before they
   // are imported.
   setenv("GRAINFLOW_OUTPUT_DIR", out.c_str(), 1);
@@ -291,7 +315,9 @@ void CatalystAdaptor::Impl::start() {
   if (ok) ok = install_script_error_hook() ? 1 : 0;
   if (comm::any(!ok, comm))
     throw RunError("in-situ: ParaView Catalyst or its Python could not be initialised");
+}
 
+void CatalystAdaptor::Impl::load_pipelines() {
   WorkingDirectory in_output(out);
   const int none = static_cast<int>(pipelines.size());
   int mine = none;  // the first script that failed here
@@ -310,11 +336,31 @@ void CatalystAdaptor::Impl::start() {
     if (!error.empty()) mine = static_cast<int>(i);
   }
   fail_together(mine < none ? mine : -1, error, "failed to load");
-  setup_s = wall_time_s() - created_s;
 }
 
 void CatalystAdaptor::Impl::output(const SimulationView& v, bool force) {
   const double t0 = wall_time_s();
+  const std::vector<RankLoad> loads = gather_loads(v);
+  const ParticleTotals totals = totals_of(loads);
+  if (totals.particles == 0) {
+    // Empty ranks are fine, but ParaView 5.11 aborts compositing a render with no point on
+    // any rank (see DESIGN.md); every rank skips alike.
+    if (rank == 0 && skipped_empty == 0)
+      log << "in-situ: step " << v.step << ": no particles on any rank, Catalyst not called"
+          << std::endl;
+    ++skipped_empty;
+    handover_s += wall_time_s() - t0;
+    return;
+  }
+  const vtkSmartPointer<vtkCPDataDescription> description = describe(v, force, totals, loads);
+  const double t1 = wall_time_s();
+  handover_s += t1 - t0;
+  run_pipelines(v, description, force);
+  ++outputs;
+  calls_s += wall_time_s() - t1;
+}
+
+std::vector<RankLoad> CatalystAdaptor::Impl::gather_loads(const SimulationView& v) {
   RankLoad mine{};
   const Box& box = v.decomposition.my_box();
   for (int k = 0; k < 3; ++k) {
@@ -334,19 +380,13 @@ void CatalystAdaptor::Impl::output(const SimulationView& v, bool force) {
   static_assert(sizeof(RankLoad) == kDoubles * sizeof(double));
   std::vector<RankLoad> loads(static_cast<std::size_t>(ranks));
   MPI_Allgather(&mine, kDoubles, MPI_DOUBLE, loads.data(), kDoubles, MPI_DOUBLE, comm);
-  const ParticleTotals totals = totals_of(loads);
-  if (totals.particles == 0) {
-    // Empty ranks are fine, but ParaView 5.11 aborts compositing a render with no point on
-    // any rank (see DESIGN.md); every rank skips alike.
-    if (rank == 0 && skipped_empty == 0)
-      log << "in-situ: step " << v.step << ": no particles on any rank, Catalyst not called"
-          << std::endl;
-    ++skipped_empty;
-    handover_s += wall_time_s() - t0;
-    return;
-  }
+  return loads;
+}
 
-  vtkNew<vtkCPDataDescription> description;
+vtkSmartPointer<vtkCPDataDescription> CatalystAdaptor::Impl::describe(
+    const SimulationView& v, bool force, const ParticleTotals& totals,
+    const std::vector<RankLoad>& loads) {
+  auto description = vtkSmartPointer<vtkCPDataDescription>::New();
   description->SetTimeData(v.time_s, static_cast<vtkIdType>(v.step));
   if (force) description->ForceOutputOn();
   const std::pair<const char*, vtkSmartPointer<vtkPolyData>> channels[] = {
@@ -367,14 +407,16 @@ void CatalystAdaptor::Impl::output(const SimulationView& v, bool force) {
     data->GetFieldData()->AddArray(time);
     data->GetInformation()->Set(vtkDataObject::DATA_TIME_STEP(), v.time_s);
   }
-  const double t1 = wall_time_s();
-  handover_s += t1 - t0;
+  return description;
+}
 
-  // The pipelines one by one (vtkCPProcessor::CoProcess would run them all and could not say
-  // which script failed). Per pipeline: ran, failed, seconds.
+// One by one: vtkCPProcessor::CoProcess would run them all and could not say which script
+// failed.
+void CatalystAdaptor::Impl::run_pipelines(const SimulationView& v,
+                                          vtkCPDataDescription* description, bool force) {
   const std::size_t n = pipelines.size();
-  std::vector<double> status(3 * n, 0.0);
-  CallFailure failed;  // the first pipeline that failed here
+  std::vector<double> status(3 * n, 0.0);  // per pipeline: ran, failed, seconds
+  CallFailure failed;                      // the first pipeline that failed here
   {
     WorkingDirectory in_output(out);
     for (std::size_t i = 0; i < n; ++i) {
@@ -409,8 +451,6 @@ void CatalystAdaptor::Impl::output(const SimulationView& v, bool force) {
     p.total_s += seconds;
     p.max_s = std::max(p.max_s, seconds);
   }
-  ++outputs;
-  calls_s += wall_time_s() - t1;
 }
 
 // Finalises the pipelines, then Catalyst, once; returns the first pipeline whose Finalize failed

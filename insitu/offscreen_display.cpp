@@ -48,6 +48,115 @@ void redirect_stdio(const char* log) {
   }
 }
 
+// The FIFO the node's ranks hold open while they live (see start_xvfb), in a directory of its
+// own under /tmp.
+struct Lifeline {
+  std::string dir;
+  std::string fifo;
+};
+
+// Makes the lifeline; empty on success, else what failed.
+std::string make_lifeline(Lifeline& l) {
+  char dir_template[] = "/tmp/grainflow-xvfb-XXXXXX";
+  if (mkdtemp(dir_template) == nullptr) return "cannot create a directory in /tmp";
+  l.dir = dir_template;
+  l.fifo = l.dir + "/alive";
+  if (mkfifo(l.fifo.c_str(), 0600) != 0) {
+    rmdir(l.dir.c_str());
+    return "cannot create a FIFO in " + l.dir;
+  }
+  return {};
+}
+
+void remove_lifeline(const Lifeline& l) {
+  unlink(l.fifo.c_str());
+  rmdir(l.dir.c_str());
+}
+
+// In the server's child of the keeper: becomes Xvfb, reporting its display on `display_fd`.
+// Async-signal-safe calls only (the process forked from a rank).
+[[noreturn]] void become_server(const std::filesystem::path& xvfb, char* const* argv,
+                                int display_fd, const char* log, pid_t keeper) {
+  prctl(PR_SET_PDEATHSIG, SIGTERM);
+  if (getppid() != keeper) _exit(1);
+  if (display_fd == kDisplayFd) {
+    fcntl(kDisplayFd, F_SETFD, 0);
+  } else if (dup2(display_fd, kDisplayFd) < 0) {
+    _exit(126);
+  }
+  redirect_stdio(log);
+  close_from(kDisplayFd + 1);
+  execv(xvfb.c_str(), argv);
+  _exit(127);
+}
+
+// In the keeper, forked from a rank: starts the server, waits until every rank of the node
+// has closed the lifeline (by exiting), then stops the server and removes the lifeline.
+// Async-signal-safe calls only.
+[[noreturn]] void become_keeper(const std::filesystem::path& xvfb, char* const* argv,
+                                int display_fd, const char* log, const Lifeline& lifeline) {
+  setsid();  // not in the ranks' process group: a signal meant for them does not reach it
+  const pid_t keeper = getpid();
+  const pid_t server = fork();
+  if (server == 0) become_server(xvfb, argv, display_fd, log, keeper);
+  redirect_stdio(nullptr);
+  close_from(3);
+  if (server > 0) {
+    const int alive = open(lifeline.fifo.c_str(), O_RDONLY);  // waits for the first rank
+    char byte = 0;
+    while (alive >= 0) {
+      const ssize_t n = read(alive, &byte, 1);
+      if (n == 0 || (n < 0 && errno != EINTR)) break;  // every rank of the node has exited
+    }
+    kill(server, SIGTERM);
+    waitpid(server, nullptr, 0);
+  }
+  remove_lifeline(lifeline);
+  _exit(0);
+}
+
+// The display number Xvfb writes on `fd` (a line), or -1 when it wrote none in time or
+// exited first.
+int read_display_number(int fd) {
+  std::string reply;
+  const auto deadline =
+      std::chrono::steady_clock::now() + std::chrono::milliseconds(kStartTimeoutMs);
+  while (reply.find('\n') == std::string::npos) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+                          deadline - std::chrono::steady_clock::now())
+                          .count();
+    if (left <= 0) break;
+    pollfd p{fd, POLLIN, 0};
+    const int ready = poll(&p, 1, static_cast<int>(left));
+    if (ready < 0 && errno == EINTR) continue;
+    if (ready <= 0) break;
+    char buffer[64];
+    const ssize_t n = read(fd, buffer, sizeof buffer);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) break;  // EOF: the server exited
+    reply.append(buffer, static_cast<std::size_t>(n));
+  }
+  if (reply.find('\n') == std::string::npos) return -1;
+  try {
+    return std::stoi(reply);
+  } catch (const std::exception&) {
+    return -1;
+  }
+}
+
+// Opens and closes the lifeline once, so that the keeper of a server that did not start stops
+// it and cleans up.
+void release_lifeline(const std::string& fifo) {
+  for (int attempt = 0; attempt < 100; ++attempt) {
+    const int fd = open(fifo.c_str(), O_WRONLY | O_NONBLOCK | O_CLOEXEC);
+    if (fd >= 0) {
+      close(fd);
+      return;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+}
+
 // Starts Xvfb under a small keeper process. The server must outlive every rank of the node:
 // ParaView keeps its X connection until the process exits (a static window singleton closes
 // it), and a rank whose server vanished first dies in Xlib's I/O error handler. So the keeper
@@ -70,107 +179,32 @@ Started start_xvfb(const std::filesystem::path& xvfb, std::array<int, 2> screen,
   for (std::string& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);
   const std::string log = log_file.string();
-  char dir_template[] = "/tmp/grainflow-xvfb-XXXXXX";
-  if (mkdtemp(dir_template) == nullptr) {
-    s.failure = "cannot create a directory in /tmp";
-    return s;
-  }
-  const std::string dir = dir_template;
-  const std::string fifo = dir + "/alive";
-  if (mkfifo(fifo.c_str(), 0600) != 0) {
-    rmdir(dir.c_str());
-    s.failure = "cannot create a FIFO in " + dir;
-    return s;
-  }
+  Lifeline lifeline;
+  s.failure = make_lifeline(lifeline);
+  if (!s.failure.empty()) return s;
   int fds[2];
   if (pipe2(fds, O_CLOEXEC) != 0) {
-    unlink(fifo.c_str());
-    rmdir(dir.c_str());
+    remove_lifeline(lifeline);
     s.failure = "cannot create a pipe";
     return s;
   }
-
   const pid_t keeper = fork();
   if (keeper < 0) {
     close(fds[0]);
     close(fds[1]);
-    unlink(fifo.c_str());
-    rmdir(dir.c_str());
+    remove_lifeline(lifeline);
     s.failure = "cannot fork";
     return s;
   }
-  if (keeper == 0) {
-    setsid();  // not in the ranks' process group: a signal meant for them does not reach it
-    const pid_t keeper_pid = getpid();
-    const pid_t server = fork();
-    if (server == 0) {
-      prctl(PR_SET_PDEATHSIG, SIGTERM);
-      if (getppid() != keeper_pid) _exit(1);
-      if (fds[1] == kDisplayFd) {
-        fcntl(kDisplayFd, F_SETFD, 0);
-      } else if (dup2(fds[1], kDisplayFd) < 0) {
-        _exit(126);
-      }
-      redirect_stdio(log.c_str());
-      close_from(kDisplayFd + 1);
-      execv(xvfb.c_str(), argv.data());
-      _exit(127);
-    }
-    redirect_stdio(nullptr);
-    close_from(3);
-    if (server > 0) {
-      const int alive = open(fifo.c_str(), O_RDONLY);  // waits for the first rank
-      char byte = 0;
-      while (alive >= 0) {
-        const ssize_t n = read(alive, &byte, 1);
-        if (n == 0 || (n < 0 && errno != EINTR)) break;  // every rank of the node has exited
-      }
-      kill(server, SIGTERM);
-      waitpid(server, nullptr, 0);
-    }
-    unlink(fifo.c_str());
-    rmdir(dir.c_str());
-    _exit(0);
-  }
+  if (keeper == 0) become_keeper(xvfb, argv.data(), fds[1], log.c_str(), lifeline);
   close(fds[1]);
-
-  std::string reply;
-  const auto deadline =
-      std::chrono::steady_clock::now() + std::chrono::milliseconds(kStartTimeoutMs);
-  while (reply.find('\n') == std::string::npos) {
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
-                          deadline - std::chrono::steady_clock::now())
-                          .count();
-    if (left <= 0) break;
-    pollfd p{fds[0], POLLIN, 0};
-    const int ready = poll(&p, 1, static_cast<int>(left));
-    if (ready < 0 && errno == EINTR) continue;
-    if (ready <= 0) break;
-    char buffer[64];
-    const ssize_t n = read(fds[0], buffer, sizeof buffer);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) break;  // EOF: the server exited
-    reply.append(buffer, static_cast<std::size_t>(n));
-  }
+  s.display = read_display_number(fds[0]);
   close(fds[0]);
-  try {
-    if (reply.find('\n') != std::string::npos) s.display = std::stoi(reply);
-  } catch (const std::exception&) {
-    s.display = -1;
-  }
-  s.lifeline = fifo;
+  s.lifeline = lifeline.fifo;
   if (s.display < 0) {
-    // Open and close the lifeline once, so that the keeper stops the server and cleans up.
     s.failure = xvfb.string() + " did not start within " + std::to_string(kStartTimeoutMs / 1000) +
                 " s (its messages are in " + log + ")";
-    for (int attempt = 0; attempt < 100; ++attempt) {
-      const int fd = open(fifo.c_str(), O_WRONLY | O_NONBLOCK | O_CLOEXEC);
-      if (fd >= 0) {
-        close(fd);
-        break;
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    }
+    release_lifeline(lifeline.fifo);
   }
   return s;
 }
