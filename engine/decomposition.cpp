@@ -193,6 +193,75 @@ void Decomposition::update_my_box() {
   my_box_ = box(rank_);
 }
 
+namespace {
+
+// This rank's points clamped into [lo, hi] and sorted, with the prefix sums of their weights,
+// so that the local weight below any x is one binary search.
+struct WeightProfile {
+  std::vector<double> xs;
+  std::vector<double> prefix;  // prefix[i]: the weight of xs[0, i)
+  double bad = 0;              // points with a NaN coordinate or a negative or infinite weight
+
+  WeightProfile(std::span<const double> coord, std::span<const double> weight, double lo,
+                double hi) {
+    std::vector<std::pair<double, double>> points;
+    points.reserve(coord.size());
+    for (std::size_t i = 0; i < coord.size(); ++i) {
+      if (std::isnan(coord[i]) || !(weight[i] >= 0) || !std::isfinite(weight[i])) {
+        bad += 1;
+        continue;
+      }
+      points.emplace_back(std::clamp(coord[i], lo, hi), weight[i]);
+    }
+    std::sort(points.begin(), points.end());
+    xs.resize(points.size());
+    prefix.assign(points.size() + 1, 0.0);
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      xs[i] = points[i].first;
+      prefix[i + 1] = prefix[i] + points[i].second;
+    }
+  }
+  // Strictly below: a point on a plane belongs to the box above.
+  double below(double x) const {
+    return prefix[static_cast<std::size_t>(std::lower_bound(xs.begin(), xs.end(), x) - xs.begin())];
+  }
+};
+
+// Collective: the interior cuts, each the end of its final bracket whose weight below is nearer
+// the cut's target k W / parts (planes[0] and planes[parts] are left for the caller).
+std::vector<double> bisect_cuts(const WeightProfile& local, double total, double lo, double hi,
+                                int parts, double min_width_m, MPI_Comm comm) {
+  const int cuts = parts - 1;
+  std::vector<double> a(cuts, lo), b(cuts, hi), fa(cuts, 0.0), fb(cuts, total), target(cuts);
+  std::vector<double> mid(cuts), f(cuts);
+  for (int k = 0; k < cuts; ++k) target[k] = total * (k + 1) / parts;
+  constexpr int kMaxIterations = 60;
+  const double tolerance_m = 1e-3 * min_width_m;
+  double width_m = hi - lo;
+  for (int it = 0; it < kMaxIterations && width_m > tolerance_m; ++it, width_m *= 0.5) {
+    for (int k = 0; k < cuts; ++k) {
+      mid[k] = 0.5 * (a[k] + b[k]);
+      f[k] = local.below(mid[k]);
+    }
+    MPI_Allreduce(MPI_IN_PLACE, f.data(), cuts, MPI_DOUBLE, MPI_SUM, comm);
+    for (int k = 0; k < cuts; ++k) {
+      if (f[k] < target[k]) {
+        a[k] = mid[k];
+        fa[k] = f[k];
+      } else {
+        b[k] = mid[k];
+        fb[k] = f[k];
+      }
+    }
+  }
+  std::vector<double> planes(static_cast<std::size_t>(parts) + 1);
+  for (int k = 0; k < cuts; ++k)
+    planes[k + 1] = std::abs(fa[k] - target[k]) <= std::abs(fb[k] - target[k]) ? a[k] : b[k];
+  return planes;
+}
+
+}  // namespace
+
 // Planes by parallel bisection on the cumulative weight. F(x), the global weight of the points
 // below x (strictly: a point on a plane belongs to the box above), is monotone, so each interior
 // cut k has a bracket [a, b] with F(a) < k W / parts <= F(b), halved every iteration. All cuts
@@ -211,62 +280,17 @@ std::vector<double> balanced_planes(std::span<const double> coord, std::span<con
       too_narrow(parts, min_width_m, hi - lo))
     throw std::invalid_argument("balanced_planes: parts boxes of the minimum width do not fit");
 
-  // Local points clamped into [lo, hi] and sorted, with prefix sums of their weights.
-  std::vector<std::pair<double, double>> points;
-  points.reserve(coord.size());
-  double bad = 0;
-  for (std::size_t i = 0; i < coord.size(); ++i) {
-    if (std::isnan(coord[i]) || !(weight[i] >= 0) || !std::isfinite(weight[i])) {
-      bad += 1;
-      continue;
-    }
-    points.emplace_back(std::clamp(coord[i], lo, hi), weight[i]);
-  }
-  std::sort(points.begin(), points.end());
-  std::vector<double> xs(points.size());
-  std::vector<double> prefix(points.size() + 1, 0.0);
-  for (std::size_t i = 0; i < points.size(); ++i) {
-    xs[i] = points[i].first;
-    prefix[i + 1] = prefix[i] + points[i].second;
-  }
-  const auto local_below = [&](double x) {
-    return prefix[static_cast<std::size_t>(std::lower_bound(xs.begin(), xs.end(), x) - xs.begin())];
-  };
-
+  const WeightProfile local(coord, weight, lo, hi);
   // Bad input on any rank must stop every rank, not leave the others waiting in a collective.
-  double sums[2] = {prefix.back(), bad};
+  double sums[2] = {local.prefix.back(), local.bad};
   MPI_Allreduce(MPI_IN_PLACE, sums, 2, MPI_DOUBLE, MPI_SUM, comm);
   if (sums[1] > 0)
     throw std::invalid_argument("balanced_planes: a NaN coordinate or a negative weight");
   const double total = sums[0];
 
   std::vector<double> planes(static_cast<std::size_t>(parts) + 1);
-  const int cuts = parts - 1;
-  if (total > 0 && cuts > 0) {
-    std::vector<double> a(cuts, lo), b(cuts, hi), fa(cuts, 0.0), fb(cuts, total), target(cuts);
-    std::vector<double> mid(cuts), f(cuts);
-    for (int k = 0; k < cuts; ++k) target[k] = total * (k + 1) / parts;
-    constexpr int kMaxIterations = 60;
-    const double tolerance_m = 1e-3 * min_width_m;
-    double width_m = hi - lo;
-    for (int it = 0; it < kMaxIterations && width_m > tolerance_m; ++it, width_m *= 0.5) {
-      for (int k = 0; k < cuts; ++k) {
-        mid[k] = 0.5 * (a[k] + b[k]);
-        f[k] = local_below(mid[k]);
-      }
-      MPI_Allreduce(MPI_IN_PLACE, f.data(), cuts, MPI_DOUBLE, MPI_SUM, comm);
-      for (int k = 0; k < cuts; ++k) {
-        if (f[k] < target[k]) {
-          a[k] = mid[k];
-          fa[k] = f[k];
-        } else {
-          b[k] = mid[k];
-          fb[k] = f[k];
-        }
-      }
-    }
-    for (int k = 0; k < cuts; ++k)
-      planes[k + 1] = std::abs(fa[k] - target[k]) <= std::abs(fb[k] - target[k]) ? a[k] : b[k];
+  if (total > 0 && parts > 1) {
+    planes = bisect_cuts(local, total, lo, hi, parts, min_width_m, comm);
     // Forward then backward: afterwards lo + k w <= planes[k] <= hi - (parts - k) w, and
     // neighbours are w apart, which parts * w <= hi - lo makes possible.
     planes.front() = lo;

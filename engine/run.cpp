@@ -364,9 +364,23 @@ std::string phases_by_rank_json(const std::vector<PhaseSeconds>& by_rank) {
   out << "}";
   return out.str();
 }
-}  // namespace
 
-void write_summary_json(const RunSummary& s, const std::filesystem::path& file) {
+// Writes `text` as the whole of `file`, or throws RunError with the reason: a full disk must
+// not leave an empty summary behind a run that says it is done.
+void write_whole_file(const std::filesystem::path& file, const std::string& text) {
+  errno = 0;  // before the open, so that its reason is the one reported
+  std::FILE* f = std::fopen(file.c_str(), "w");
+  bool ok = f && std::fwrite(text.data(), 1, text.size(), f) == text.size();
+  const int write_errno = errno;
+  if (f && std::fclose(f) != 0) ok = false;
+  if (!ok)
+    throw RunError("cannot write " + file.string() + ": " +
+                   std::strerror(write_errno ? write_errno
+                                 : errno     ? errno
+                                             : EIO));
+}
+
+std::string summary_json(const RunSummary& s) {
   std::ostringstream out;
   out << std::setprecision(10);
   out << "{\n"
@@ -414,19 +428,12 @@ void write_summary_json(const RunSummary& s, const std::filesystem::path& file) 
         << "  \"restarted_from\": " << json_string(s.restarted_from) << ",\n"
         << "  \"start_step\": " << s.start_step;
   out << "\n}\n";
-  // Written whole or reported: a full disk must not leave an empty summary behind a run that
-  // says it is done.
-  const std::string text = out.str();
-  errno = 0;  // before the open, so that its reason is the one reported
-  std::FILE* f = std::fopen(file.c_str(), "w");
-  bool ok = f && std::fwrite(text.data(), 1, text.size(), f) == text.size();
-  const int write_errno = errno;
-  if (f && std::fclose(f) != 0) ok = false;
-  if (!ok)
-    throw RunError("cannot write " + file.string() + ": " +
-                   std::strerror(write_errno ? write_errno
-                                 : errno     ? errno
-                                             : EIO));
+  return out.str();
+}
+}  // namespace
+
+void write_summary_json(const RunSummary& s, const std::filesystem::path& file) {
+  write_whole_file(file, summary_json(s));
 }
 
 }  // namespace grainflow
