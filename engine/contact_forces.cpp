@@ -81,7 +81,7 @@ ExactPairSums ExactPairSums::for_law(const PairMaterial& m, double max_radius_m)
   return {ExactSumGrid(force_n), ExactSumGrid(force_n * max_radius_m)};
 }
 
-ContactForces::ContactForces(HertzMindlin particle_law, HertzMindlin wall_law, Vec3 gravity,
+ContactForces::ContactForces(HertzMindlin particle_law, HertzMindlin wall_law, const Vec3& gravity,
                              const std::vector<PolygonWall>& walls,
                              std::optional<ExactPairSums> exact_sums)
     : particle_law_(particle_law),
@@ -127,7 +127,7 @@ ContactCounts ContactForces::compute_with(ParticleStore& p, NeighborList& list, 
   return counts;
 }
 
-void ContactForces::start_sums(ParticleStore& p, const Vec3 g) const {
+void ContactForces::start_sums(ParticleStore& p, const Vec3& g) const {
   // Raw pointers, held in registers: through the vectors, each store would make the compiler
   // load their data pointers again.
   Vec3 *const force = p.force_sums().data(), *const torque = p.torque_sums().data();

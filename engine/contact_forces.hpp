@@ -47,7 +47,7 @@ struct ExactPairSums {
 /// too) each contact adds the epsd2 rolling torque (engine/rolling_resistance).
 class ContactForces {
  public:
-  ContactForces(HertzMindlin particle_law, HertzMindlin wall_law, Vec3 gravity,
+  ContactForces(HertzMindlin particle_law, HertzMindlin wall_law, const Vec3& gravity,
                 const std::vector<PolygonWall>& walls,
                 std::optional<ExactPairSums> exact_sums = std::nullopt);
   // It refers to the walls its owner keeps: a copy would outlive them unnoticed.
@@ -62,7 +62,7 @@ class ContactForces {
   template <bool kRolling>
   ContactCounts compute_with(ParticleStore& p, NeighborList& list, double t_s, double dt_s) const;
   // Sets the locals' force to m g, their torque and contact count to zero.
-  void start_sums(ParticleStore& p, Vec3 g) const;
+  void start_sums(ParticleStore& p, const Vec3& g) const;
   // Adds m g to exact pair sums, refusing a particle with more pair terms than they may hold.
   void add_gravity_to_exact_sums(ParticleStore& p) const;
   // kRolling, kExact: compile-time choices, so that the default loop stays as it was.

@@ -9,7 +9,8 @@
 #include <cstdlib>
 #include <sstream>
 
-extern char** environ;
+// POSIX has the program declare it (glibc's unistd.h does too, under _GNU_SOURCE).
+extern char** environ;  // NOLINT(readability-redundant-declaration)
 
 namespace grainflow::insitu {
 
