@@ -582,6 +582,18 @@ toml::value parse_file(const std::filesystem::path& path, const std::string& fil
   }
 }
 
+// [output]: the progress and diagnostics cadences, and the checkpoints'.
+OutputConfig read_output(const TableReader& output, double time_step_s) {
+  OutputConfig o;
+  o.progress_interval_s = output.get("progress_interval", Duration{time_step_s});
+  o.diagnostics_interval_s = output.get_optional("diagnostics_interval", Duration{time_step_s})
+                                 .value_or(o.progress_interval_s);
+  o.checkpoint_interval_s = output.get_optional("checkpoint_interval", Duration{time_step_s});
+  if (const auto keep = output.get_optional("checkpoint_keep", Integer{1, 1000000}))
+    o.checkpoint_keep = static_cast<int>(*keep);
+  return o;
+}
+
 }  // namespace
 
 std::optional<std::string> polygon_defect(const std::vector<Vec3>& v) {
@@ -664,16 +676,9 @@ CaseConfig read_case_file(const std::filesystem::path& path) {
                  "initial_angular_velocity", "seed", "layers", "max_initial_overlap"}),
       c);
   check_domain_cells(domain, c);
-  const TableReader output = top.table("output", {"progress_interval", "diagnostics_interval",
-                                                  "checkpoint_interval", "checkpoint_keep"});
-  c.output.progress_interval_s = output.get("progress_interval", Duration{c.time_step_s});
-  c.output.diagnostics_interval_s =
-      output.get_optional("diagnostics_interval", Duration{c.time_step_s})
-          .value_or(c.output.progress_interval_s);
-  c.output.checkpoint_interval_s =
-      output.get_optional("checkpoint_interval", Duration{c.time_step_s});
-  if (const auto keep = output.get_optional("checkpoint_keep", Integer{1, 1000000}))
-    c.output.checkpoint_keep = static_cast<int>(*keep);
+  c.output = read_output(top.table("output", {"progress_interval", "diagnostics_interval",
+                                              "checkpoint_interval", "checkpoint_keep"}),
+                         c.time_step_s);
   if (const auto decomposition =
           top.optional_table("decomposition", {"mode", "axis", "grid", "threshold_percent",
                                                "check_interval_steps", "cost", "reproducible"}))

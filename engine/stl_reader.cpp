@@ -145,6 +145,37 @@ void require_text(const std::string& path, const std::string& content) {
   throw InputError(what);
 }
 
+// The three vertices of facet number `facet` (its "facet" keyword on line `line`, already
+// read), scaled, through its "endfacet".
+std::vector<Vec3> read_facet(StlTokens& in, std::size_t line, std::size_t facet, double scale) {
+  const std::string which =
+      "facet " + std::to_string(facet) + " (line " + std::to_string(line) + ")";
+  in.expect("normal");
+  in.point("facet normal");  // read to check it, then ignored: walls are two-sided
+  in.expect("outer");
+  in.expect("loop");
+  std::vector<Vec3> vertices;
+  while (in.next_is("vertex")) {
+    const Token vertex = in.next("\"vertex\"");
+    if (vertices.size() == 3)
+      in.fail(vertex.line, which + " has more than 3 vertices; only triangles are STL facets");
+    const Vec3 scaled = scale * in.point("vertex");
+    // Each number is finite, but scaled it may not be: a wall at infinity is no wall.
+    if (!scaled.allFinite())
+      in.fail(vertex.line,
+              "vertex times scale " + case_fields::num(scale) + " is beyond the range of a double");
+    vertices.push_back(scaled);
+  }
+  if (vertices.size() != 3) {
+    const Token& after = in.peek("\"vertex\" or \"endloop\"");
+    in.fail(after.line, which + " has " + std::to_string(vertices.size()) +
+                            " vertices, expected 3 (got \"" + after.text + "\")");
+  }
+  in.expect("endloop");
+  in.expect("endfacet");
+  return vertices;
+}
+
 }  // namespace
 
 std::vector<WallConfig> read_ascii_stl(const std::string& path, const std::string& name_prefix,
@@ -177,32 +208,7 @@ std::vector<WallConfig> read_ascii_stl(const std::string& path, const std::strin
       }
       if (word != "facet")
         in.fail(t.line, "expected \"facet\" or \"endsolid\", got \"" + t.text + "\"");
-      in.expect("normal");
-      in.point("facet normal");  // read to check it, then ignored: walls are two-sided
-      in.expect("outer");
-      in.expect("loop");
-      std::vector<Vec3> vertices;
-      while (in.next_is("vertex")) {
-        const Token vertex = in.next("\"vertex\"");
-        if (vertices.size() == 3)
-          in.fail(vertex.line, "facet " + std::to_string(facet) + " (line " +
-                                   std::to_string(t.line) +
-                                   ") has more than 3 vertices; only triangles are STL facets");
-        const Vec3 scaled = scale * in.point("vertex");
-        // Each number is finite, but scaled it may not be: a wall at infinity is no wall.
-        if (!scaled.allFinite())
-          in.fail(vertex.line, "vertex times scale " + case_fields::num(scale) +
-                                   " is beyond the range of a double");
-        vertices.push_back(scaled);
-      }
-      if (vertices.size() != 3) {
-        const Token& after = in.peek("\"vertex\" or \"endloop\"");
-        in.fail(after.line, "facet " + std::to_string(facet) + " (line " + std::to_string(t.line) +
-                                ") has " + std::to_string(vertices.size()) +
-                                " vertices, expected 3 (got \"" + after.text + "\")");
-      }
-      in.expect("endloop");
-      in.expect("endfacet");
+      std::vector<Vec3> vertices = read_facet(in, t.line, facet, scale);
       if (polygon_defect(vertices)) {
         ++degenerate;
       } else {

@@ -226,13 +226,66 @@ bool has_display() {
   return d != nullptr && d[0] != '\0';
 }
 
+// What the node's lowest rank decided (see node_display).
+struct NodeDisplay {
+  int display = -1;  // -1: use the DISPLAY set; >= 0: our Xvfb's; -2: failed
+  std::string failure;
+};
+
+// On the node's lowest rank: an Xvfb started when no DISPLAY is set.
+NodeDisplay start_display(std::array<int, 2> image_size, const std::filesystem::path& log_dir,
+                          std::string& lifeline) {
+  NodeDisplay d;
+  if (has_display()) return d;
+  const std::optional<std::filesystem::path> xvfb = find_on_path("Xvfb");
+  if (!xvfb) {
+    d.failure =
+        "this ParaView renders only through X (it has neither OSMesa nor EGL), DISPLAY is not "
+        "set, and Xvfb was not found on PATH. Install Xvfb (Debian: apt-get install xvfb), run "
+        "under xvfb-run -a -s \"-screen 0 1280x1024x24 -noreset\", or use a ParaView built "
+        "with OSMesa or EGL";
+  } else {
+    const std::array<int, 2> screen{std::max(1280, image_size[0]), std::max(1024, image_size[1])};
+    const Started s = start_xvfb(*xvfb, screen, log_dir / "xvfb.log");
+    d.failure = s.failure;
+    d.display = s.display;
+    lifeline = s.lifeline;
+  }
+  if (!d.failure.empty()) d.display = -2;
+  return d;
+}
+
+// Collective over `comm`: the node's decision on every rank of the node, each of which then
+// holds the server's lifeline before any may go on (and exit).
+NodeDisplay node_display(std::array<int, 2> image_size, const std::filesystem::path& log_dir,
+                         MPI_Comm comm) {
+  int rank = 0;
+  MPI_Comm_rank(comm, &rank);
+  MPI_Comm node = MPI_COMM_NULL;
+  MPI_Comm_split_type(comm, MPI_COMM_TYPE_SHARED, rank, MPI_INFO_NULL, &node);
+  int node_rank = 0;
+  MPI_Comm_rank(node, &node_rank);
+  NodeDisplay d;
+  std::string lifeline;
+  if (node_rank == 0) d = start_display(image_size, log_dir, lifeline);
+  d.display = comm::broadcast(d.display, 0, node);
+  d.failure = comm::broadcast(d.failure, 0, node);
+  lifeline = comm::broadcast(lifeline, 0, node);
+  int held = d.display >= 0 ? (hold_lifeline(lifeline) ? 1 : 0) : 1;
+  MPI_Allreduce(MPI_IN_PLACE, &held, 1, MPI_INT, MPI_MIN, node);
+  MPI_Comm_free(&node);
+  if (!held) {
+    d.display = -2;
+    d.failure = "cannot open the Xvfb keeper's FIFO " + lifeline;
+  }
+  return d;
+}
+
 }  // namespace
 
 OffscreenDisplay::OffscreenDisplay(const std::string& backend, std::array<int, 2> image_size,
                                    const std::filesystem::path& log_dir, const std::string& context,
                                    MPI_Comm comm) {
-  int rank = 0;
-  MPI_Comm_rank(comm, &rank);
   if (backend == "OSMesa") {
     description_ = "OSMesa (software rendering into memory, no X server needed)";
     return;
@@ -244,41 +297,9 @@ OffscreenDisplay::OffscreenDisplay(const std::string& backend, std::array<int, 2
 
   // X: one decision per node, taken by the node's lowest rank, so that every rank of a node
   // renders through the same server.
-  MPI_Comm node = MPI_COMM_NULL;
-  MPI_Comm_split_type(comm, MPI_COMM_TYPE_SHARED, rank, MPI_INFO_NULL, &node);
-  int node_rank = 0;
-  MPI_Comm_rank(node, &node_rank);
-  int display = -1;  // -1: use the DISPLAY set; >= 0: our Xvfb's; -2: failed
-  std::string failure;
-  std::string lifeline;
-  if (node_rank == 0 && !has_display()) {
-    const std::optional<std::filesystem::path> xvfb = find_on_path("Xvfb");
-    if (!xvfb) {
-      failure =
-          "this ParaView renders only through X (it has neither OSMesa nor EGL), DISPLAY is not "
-          "set, and Xvfb was not found on PATH. Install Xvfb (Debian: apt-get install xvfb), run "
-          "under xvfb-run -a -s \"-screen 0 1280x1024x24 -noreset\", or use a ParaView built "
-          "with OSMesa or EGL";
-    } else {
-      const std::array<int, 2> screen{std::max(1280, image_size[0]), std::max(1024, image_size[1])};
-      const Started s = start_xvfb(*xvfb, screen, log_dir / "xvfb.log");
-      failure = s.failure;
-      display = s.display;
-      lifeline = s.lifeline;
-    }
-    if (!failure.empty()) display = -2;
-  }
-  display = comm::broadcast(display, 0, node);
-  failure = comm::broadcast(failure, 0, node);
-  lifeline = comm::broadcast(lifeline, 0, node);
-  // Every rank of the node holds the server's lifeline before any may go on (and exit).
-  int held = display >= 0 ? (hold_lifeline(lifeline) ? 1 : 0) : 1;
-  MPI_Allreduce(MPI_IN_PLACE, &held, 1, MPI_INT, MPI_MIN, node);
-  MPI_Comm_free(&node);
-  if (!held) {
-    display = -2;
-    failure = "cannot open the Xvfb keeper's FIFO " + lifeline;
-  }
+  const NodeDisplay node = node_display(image_size, log_dir, comm);
+  const int display = node.display;
+  const std::string& failure = node.failure;
 
   // The first node that failed speaks for all; every rank stops with its message.
   comm::throw_together(
