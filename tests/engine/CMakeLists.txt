@@ -1,4 +1,5 @@
 grainflow_unit_test(case_reader_test SOURCES case_reader_test.cpp)
+grainflow_unit_test(polygon_defect_test SOURCES polygon_defect_test.cpp)
 grainflow_unit_test(integrator_test SOURCES integrator_test.cpp)
 grainflow_unit_test(state_check_test SOURCES state_check_test.cpp)
 grainflow_unit_test(exact_sum_test SOURCES exact_sum_test.cpp)

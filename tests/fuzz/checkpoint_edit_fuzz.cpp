@@ -32,13 +32,13 @@ namespace fs = std::filesystem;
 std::vector<fs::path> bases;
 
 constexpr std::array<const char*, 12> kDatasets = {
-    "particles/id", "particles/radius", "particles/layer", "particles/x",
-    "particles/v",  "particles/w",      "particles/x3",    "particles/order_key",
+    "particles/id",   "particles/radius", "particles/layer", "particles/x",
+    "particles/v",    "particles/w",      "particles/x3",    "particles/order_key",
     "contacts/count", "contacts/partner", "contacts/spring", "contacts/rolling"};
 constexpr std::array<const char*, 14> kAttributes = {
-    "format",        "version",     "case_name",        "step",
-    "time_s",        "particle_count", "ranks",         "settled_time_s",
-    "max_radius_m",  "time_step_s", "integrator",       "tangential_model",
+    "format",        "version",        "case_name",  "step",
+    "time_s",        "particle_count", "ranks",      "settled_time_s",
+    "max_radius_m",  "time_step_s",    "integrator", "tangential_model",
     "rolling_model", "checksum"};
 
 // Reads the input front to back; past its end every read is zero.
